@@ -1,0 +1,107 @@
+"""FMI 2.0 co-simulation slave ``FlexibleRobot``: maps MODEL.md §1's variables onto the core."""
+
+from dataclasses import fields
+
+from pythonfmu.default_experiment import DefaultExperiment
+
+import math
+
+from fmi_slave_support import CoreSlave, ParameterError
+from flexible_robot.dynamics import ArmParameters
+from flexible_robot.plant import FlexibleRobotPlant, NoiseParameters
+
+_ARM_PARAMETERS = {
+    "L1": ("m", "Length of link 1"),
+    "L2": ("m", "Length of link 2"),
+    "EI1": ("N.m2", "Flexural rigidity of link 1"),
+    "EI2": ("N.m2", "Flexural rigidity of link 2"),
+    "rho1": ("kg/m", "Linear mass density of link 1"),
+    "rho2": ("kg/m", "Linear mass density of link 2"),
+    "A": ("1", "Amplitude constant of the assumed mode shape (eq. 8); tip deflection = 2*A*q"),
+    "Ja1": ("kg.m2", "Reflected actuator inertia of joint 1"),
+    "Ja2": ("kg.m2", "Reflected actuator inertia of joint 2"),
+    "mh2": ("kg", "Point mass of the elbow hub at link 1's tip"),
+    "mp": ("kg", "Point payload mass at link 2's tip"),
+    "zeta_s": ("1", "Modal (structural) damping ratio of each link"),
+    "beta": ("1", "Root of cos(b)cosh(b)+1=0 used for the mode shape (first root)"),
+}
+_NOISE_PARAMETERS = {
+    "sigma_w": ("N.m", "Std of the torque disturbance on each joint, held over a communication step"),
+    "sigma_theta": ("rad", "Std of the measurement noise on the joint angles"),
+    "sigma_omega": ("rad/s", "Std of the measurement noise on the joint rates"),
+    "sigma_delta": ("m", "Std of the noise on the measured tip deflections"),
+    "seed": (None, "Seed of the noise generators (same seed gives an identical run)"),
+}
+#: Initial state: (name, default, unit, description), in the core's state order.
+_INITIAL_STATE = (
+    ("theta1_0", -0.927295218, "rad", "Initial absolute angle of link 1"),
+    ("theta2_0", 0.283794109, "rad", "Initial angle of link 2 relative to link 1's tip tangent"),
+    ("q1_0", 0.0, "1", "Initial modal amplitude of link 1"),
+    ("q2_0", 0.0, "1", "Initial modal amplitude of link 2"),
+    ("dtheta1_0", 0.0, "rad/s", "Initial rate of theta1"),
+    ("dtheta2_0", 0.0, "rad/s", "Initial rate of theta2"),
+    ("dq1_0", 0.0, "1/s", "Initial rate of q1"),
+    ("dq2_0", 0.0, "1/s", "Initial rate of q2"),
+)
+_OUTPUTS = {
+    "theta1": ("rad", "True absolute angle of link 1"),
+    "theta2": ("rad", "True angle of link 2 relative to link 1's tip tangent"),
+    "dtheta1": ("rad/s", "True rate of theta1"),
+    "dtheta2": ("rad/s", "True rate of theta2"),
+    "q1": ("1", "Modal amplitude of link 1"),
+    "q2": ("1", "Modal amplitude of link 2"),
+    "dq1": ("1/s", "Rate of q1"),
+    "dq2": ("1/s", "Rate of q2"),
+    "delta1": ("m", "Measured tip deflection of link 1 (2*A*q1 plus deflection noise)"),
+    "delta2": ("m", "Measured tip deflection of link 2 (2*A*q2 plus deflection noise)"),
+    "x_tip": ("m", "True end-effector x (flexible kinematics)"),
+    "y_tip": ("m", "True end-effector y (flexible kinematics)"),
+    "theta1_meas": ("rad", "Measured theta1 (with measurement noise)"),
+    "theta2_meas": ("rad", "Measured theta2 (with measurement noise)"),
+    "dtheta1_meas": ("rad/s", "Measured dtheta1 (with measurement noise)"),
+    "dtheta2_meas": ("rad/s", "Measured dtheta2 (with measurement noise)"),
+    "energy": ("J", "Mechanical energy T + U of the arm"),
+}
+
+
+class FlexibleRobot(CoreSlave):
+    """Planar two-link flexible arm on a stationary spacecraft (Green & Sasiadek)."""
+
+    description = "Flexible two-link robot arm: one assumed clamped-free mode per link, exact Lagrangian, RK4"
+    author = "flexible-robot co-simulation components"
+    version = "0.1.0"
+    default_experiment = DefaultExperiment(start_time=0.0, stop_time=42.0, step_size=1e-3)
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        for group, table in ((ArmParameters, _ARM_PARAMETERS), (NoiseParameters, _NOISE_PARAMETERS)):
+            for field in fields(group):
+                unit, description = table[field.name]
+                self.add_parameter(field.name, field.default, description, unit)
+        for name, default, unit, description in _INITIAL_STATE:
+            self.add_parameter(name, default, description, unit)
+        self.add_parameter("substeps", 1, "RK4 steps per communication step")
+        self.add_input("tau1", 0.0, "Torque applied at joint 1", "N.m")
+        self.add_input("tau2", 0.0, "Torque applied at joint 2", "N.m")
+        for name, (unit, description) in _OUTPUTS.items():
+            self.add_output(name, description, unit, depends_on=())
+
+    def build_core(self):
+        arm = ArmParameters(**{f.name: float(getattr(self, f.name)) for f in fields(ArmParameters)})
+        noise = NoiseParameters(**{f.name: getattr(self, f.name) for f in fields(NoiseParameters)})
+        problems = arm.problems() + noise.problems()
+        if self.substeps < 1:
+            problems.append(f"substeps = {self.substeps!r} must be >= 1")
+        initial_state = [getattr(self, name) for name, *_ in _INITIAL_STATE]
+        problems += [f"{name} = {value!r} must be finite"
+                     for (name, *_), value in zip(_INITIAL_STATE, initial_state)
+                     if not math.isfinite(value)]
+        if problems:
+            raise ParameterError(problems)
+        return FlexibleRobotPlant(arm, noise, initial_state, self.substeps)
+
+    def core_outputs(self):
+        return self._core.outputs()
+
+    def core_step(self, current_time, step_size):
+        self._core.step(self.tau1, self.tau2, step_size)

@@ -1,0 +1,146 @@
+"""The plant as the FMU simulates it: the arm, its noise sources and its outputs."""
+
+from dataclasses import dataclass
+import math
+
+import numpy as np
+
+from .dynamics import ArmParameters, FlexibleArm
+
+#: Output order of :meth:`FlexibleRobotPlant.outputs` (the FMU's output variables).
+OUTPUT_NAMES = (
+    "theta1", "theta2", "dtheta1", "dtheta2", "q1", "q2", "dq1", "dq2",
+    "delta1", "delta2", "x_tip", "y_tip",
+    "theta1_meas", "theta2_meas", "dtheta1_meas", "dtheta2_meas",
+    "energy",
+)
+
+#: Normal draws are taken from the generators this many steps at a time.
+_NOISE_BLOCK = 1024
+
+
+class PlantDivergedError(ArithmeticError):
+    """The state became non-finite (or M lost positive definiteness) during a step."""
+
+
+@dataclass(frozen=True)
+class NoiseParameters:
+    """Standard deviations of the plant's noise sources and the seed of their generator.
+
+    Attributes
+    ----------
+    sigma_w : float
+        Torque disturbance on each joint, held over a communication step [N·m].
+    sigma_theta, sigma_omega : float
+        Measurement noise on joint angles [rad] and joint rates [rad/s].
+    sigma_delta : float
+        Noise on the measured tip deflections [m].
+    seed : int
+        Seed of the generators; the same seed gives a bit-identical run.
+    """
+
+    sigma_w: float = 0.5
+    sigma_theta: float = 2e-3
+    sigma_omega: float = 2e-2
+    sigma_delta: float = 0.0
+    seed: int = 1
+
+    def problems(self) -> list[str]:
+        """Return one message per invalid parameter (empty when all are valid)."""
+        found = [f"{name} = {getattr(self, name)!r} must be finite and >= 0"
+                 for name in ("sigma_w", "sigma_theta", "sigma_omega", "sigma_delta")
+                 if not (math.isfinite(getattr(self, name)) and getattr(self, name) >= 0.0)]
+        if self.seed < 0:
+            found.append(f"seed = {self.seed!r} must be >= 0")
+        return found
+
+
+class _NormalStream:
+    """Standard normal vectors of a fixed width, drawn in blocks from one generator."""
+
+    def __init__(self, generator: np.random.Generator, width: int):
+        self._generator = generator
+        self._width = width
+        self._block = ()
+        self._next = 0
+
+    def draw(self):
+        if self._next == len(self._block):
+            self._block = self._generator.standard_normal((_NOISE_BLOCK, self._width)).tolist()
+            self._next = 0
+        row = self._block[self._next]
+        self._next += 1
+        return row
+
+
+class FlexibleRobotPlant:
+    """The flexible arm integrated by fixed-step RK4, with process and measurement noise.
+
+    The torque disturbance w ~ N(0, σw² I) is drawn once per communication step and held
+    over it; each communication point gets fresh measurement noise.  The two sources come
+    from independent child generators of ``numpy.random.SeedSequence(seed)``; the standard
+    deviations only scale the draws, so runs that differ only in a σ share their noise.
+
+    Parameters
+    ----------
+    arm : ArmParameters
+    noise : NoiseParameters
+    initial_state : sequence of 8 floats
+        ``(theta1, theta2, q1, q2, dtheta1, dtheta2, dq1, dq2)`` at the start [rad, m-less, rad/s, 1/s].
+    substeps : int
+        RK4 steps per communication step (≥ 1).
+    """
+
+    def __init__(self, arm: ArmParameters, noise: NoiseParameters, initial_state, substeps: int = 1):
+        self.arm = FlexibleArm(arm)
+        self.noise = noise
+        self.substeps = substeps
+        self.state = tuple(float(v) for v in initial_state)
+        process, measurement = (np.random.default_rng(s)
+                                for s in np.random.SeedSequence(noise.seed).spawn(2))
+        self._process_noise = _NormalStream(process, 2)
+        self._measurement_noise = _NormalStream(measurement, 6)
+        self._outputs = self._compute_outputs()
+
+    def outputs(self) -> tuple:
+        """Current outputs, in the order of :data:`OUTPUT_NAMES`."""
+        return self._outputs
+
+    def step(self, tau1: float, tau2: float, step_size: float):
+        """Advance one communication step of ``step_size`` [s] with the torques held.
+
+        Raises
+        ------
+        PlantDivergedError
+            If the state becomes non-finite; the plant keeps its state before the step.
+        """
+        w1, w2 = self._process_noise.draw()
+        sigma_w = self.noise.sigma_w
+        t1, t2 = tau1 + sigma_w * w1, tau2 + sigma_w * w2
+        h = step_size / self.substeps
+        x = self.state
+        try:
+            for _ in range(self.substeps):
+                x = self.arm.rk4_step(x, t1, t2, h)
+        except (ValueError, OverflowError, ZeroDivisionError) as error:
+            raise PlantDivergedError(f"the integration failed ({error})") from None
+        if not all(map(math.isfinite, x)):
+            raise PlantDivergedError("the state became non-finite")
+        self.state = x
+        self._outputs = self._compute_outputs()
+
+    def _compute_outputs(self) -> tuple:
+        x = self.state
+        th1, th2, q1, q2, dth1, dth2, dq1, dq2 = x
+        n = self.noise
+        v = self._measurement_noise.draw()
+        delta1, delta2 = self.arm.tip_deflections(q1, q2)
+        x_tip, y_tip = self.arm.end_effector(x[:4])
+        return (
+            th1, th2, dth1, dth2, q1, q2, dq1, dq2,
+            delta1 + n.sigma_delta * v[4], delta2 + n.sigma_delta * v[5],
+            x_tip, y_tip,
+            th1 + n.sigma_theta * v[0], th2 + n.sigma_theta * v[1],
+            dth1 + n.sigma_omega * v[2], dth2 + n.sigma_omega * v[3],
+            self.arm.energy_of_state(x),
+        )

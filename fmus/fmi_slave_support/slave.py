@@ -1,0 +1,191 @@
+"""``CoreSlave``: a pythonfmu ``Fmi2Slave`` that delegates to a numerical core.
+
+Error statuses.  pythonfmu 0.7 turns every Python exception into ``fmi2Fatal`` and a
+``do_step`` that returns False into ``fmi2Discard``; it has no other error path.  So:
+
+* invalid parameters are logged (status ``fmi2Error``, category ``logStatusError``, naming
+  each parameter and its value) and then refused by raising, which the importer sees as
+  ``fmi2Fatal`` from ``fmi2ExitInitializationMode`` (or from ``fmi2GetReal`` in
+  initialisation mode): the instance is unusable, as it should be;
+* a step that cannot be completed (a non-finite input, or the core raising an
+  ``ArithmeticError``, e.g. because its state became non-finite) is logged the same way
+  with the simulated time and returns ``fmi2Discard``; the core keeps the state it had
+  before the step.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Callable, Sequence
+from xml.etree.ElementTree import Element, SubElement
+
+from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real
+from pythonfmu.enums import Fmi2Initial, Fmi2Status
+
+
+class ParameterError(ValueError):
+    """Raised by a core factory for invalid parameters; one message per parameter."""
+
+    def __init__(self, problems: Sequence[str]):
+        self.problems = list(problems)
+        super().__init__("; ".join(self.problems))
+
+
+_KINDS = {float: Real, int: Integer, bool: Boolean}
+
+
+class CoreSlave(Fmi2Slave):
+    """Base class of this project's slaves.
+
+    A subclass registers its variables with :meth:`add_parameter`, :meth:`add_input` and
+    :meth:`add_output` and implements three hooks:
+
+    ``build_core()``
+        Create the numerical core from the current parameter values; raise
+        :class:`ParameterError` for invalid ones.
+    ``core_outputs()``
+        Return the outputs, in registration order, as a sequence of floats.
+    ``core_step(current_time, step_size)``
+        Advance the core with the current inputs.  A core that cannot complete the step
+        raises an ``ArithmeticError`` (or a subclass of its own) and keeps its state.
+
+    During initialisation mode the core is rebuilt lazily whenever a parameter changed,
+    so outputs read there (for a master's initial exchange) follow the parameters.
+    """
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self._units: dict[str, str] = {}
+        self._output_names: list[str] = []
+        self._output_dependencies: dict[str, tuple[str, ...] | None] = {}
+        self._output_values: list[float] = []
+        self._parameter_names: set[str] = set()
+        self._input_names: list[str] = []
+        self._core = None
+
+    # ------------------------------------------------------------ registration
+    def add_parameter(self, name: str, default, description: str, unit: str | None = None):
+        """Register a fixed parameter whose type follows ``default`` (float, int or bool)."""
+        setattr(self, name, default)
+        kind = _KINDS[type(default)]
+        self.register_variable(kind(name, causality=Fmi2Causality.parameter,
+                                    variability=Fmi2Variability.fixed, description=description,
+                                    setter=self._parameter_setter(name)))
+        self._parameter_names.add(name)
+        self._note_unit(name, unit)
+
+    def add_input(self, name: str, start: float, description: str, unit: str | None = None):
+        """Register a continuous Real input with its start value."""
+        setattr(self, name, start)
+        self.register_variable(Real(name, causality=Fmi2Causality.input, description=description))
+        self._input_names.append(name)
+        self._note_unit(name, unit)
+
+    def add_output(self, name: str, description: str, unit: str | None = None,
+                   depends_on: Sequence[str] | None = None):
+        """Register a calculated Real output.
+
+        Parameters
+        ----------
+        depends_on : sequence of str or None
+            The inputs with direct feedthrough to this output; ``()`` for none (the output
+            is a function of the state only), ``None`` for "all inputs".
+        """
+        index = len(self._output_names)
+        self._output_names.append(name)
+        self._output_values.append(0.0)
+        self._output_dependencies[name] = None if depends_on is None else tuple(depends_on)
+        self.register_variable(Real(name, causality=Fmi2Causality.output,
+                                    variability=Fmi2Variability.continuous,
+                                    initial=Fmi2Initial.calculated, description=description,
+                                    getter=self._output_getter(index)))
+        self._note_unit(name, unit)
+
+    def _note_unit(self, name, unit):
+        if unit is not None:
+            self._units[name] = unit
+
+    def _parameter_setter(self, name) -> Callable:
+        def set_parameter(value):
+            setattr(self, name, value)
+            self._core = None  # rebuilt from the new values when next needed
+        return set_parameter
+
+    def _output_getter(self, index) -> Callable:
+        def get_output():
+            if self._core is None:
+                self._prepare_core()
+            return self._output_values[index]
+        return get_output
+
+    # ------------------------------------------------------------ model description
+    def to_xml(self, model_options=dict()) -> Element:
+        """pythonfmu's description completed with units, dependencies and InitialUnknowns."""
+        root = super().to_xml(model_options)
+        children = list(root)
+        after_cosimulation = children.index(root.find("CoSimulation")) + 1
+        unit_definitions = Element("UnitDefinitions")
+        for unit in sorted(set(self._units.values())):
+            SubElement(unit_definitions, "Unit", name=unit)
+        if len(unit_definitions):
+            root.insert(after_cosimulation, unit_definitions)
+
+        index_of = {}
+        for position, scalar in enumerate(root.find("ModelVariables"), start=1):
+            name = scalar.get("name")
+            index_of[name] = position
+            if name in self._units:
+                scalar[0].set("unit", self._units[name])
+
+        structure = root.find("ModelStructure")
+        outputs = structure.find("Outputs")
+        if outputs is not None:
+            for unknown in outputs:
+                name = self.vars[int(unknown.get("index")) - 1].name
+                depends_on = self._output_dependencies[name]
+                if depends_on is not None:
+                    unknown.set("dependencies", " ".join(str(index_of[d]) for d in depends_on))
+            initial = SubElement(structure, "InitialUnknowns")
+            for name in self._output_names:
+                SubElement(initial, "Unknown", index=str(index_of[name]))
+        return root
+
+    # ------------------------------------------------------------ FMI life cycle
+    def _prepare_core(self):
+        try:
+            self._core = self.build_core()
+        except ParameterError as error:
+            for problem in error.problems:
+                self.log(f"{self.instance_name}: invalid parameter {problem}", Fmi2Status.error)
+            raise
+        self._output_values[:] = self.core_outputs()
+
+    def exit_initialization_mode(self):
+        if self._core is None:
+            self._prepare_core()
+
+    def do_step(self, current_time: float, step_size: float) -> bool:
+        for name in self._input_names:
+            value = getattr(self, name)
+            if not math.isfinite(value):
+                self.log(f"{self.instance_name}: input {name} = {value!r} is not finite "
+                         f"at t = {current_time:.9g} s; step discarded", Fmi2Status.error)
+                return False
+        try:
+            self.core_step(current_time, step_size)
+        except ArithmeticError as error:
+            self.log(f"{self.instance_name}: step from t = {current_time:.9g} s "
+                     f"(h = {step_size:.9g} s) discarded: {error}", Fmi2Status.error)
+            return False
+        self._output_values[:] = self.core_outputs()
+        return True
+
+    # ------------------------------------------------------------ hooks
+    def build_core(self):  # pragma: no cover - abstract hook
+        raise NotImplementedError
+
+    def core_outputs(self) -> Sequence[float]:  # pragma: no cover - abstract hook
+        raise NotImplementedError
+
+    def core_step(self, current_time: float, step_size: float):  # pragma: no cover
+        raise NotImplementedError
