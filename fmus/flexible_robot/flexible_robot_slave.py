@@ -4,11 +4,9 @@ from dataclasses import fields
 
 from pythonfmu.default_experiment import DefaultExperiment
 
-import math
-
 from fmi_slave_support import CoreSlave, ParameterError
 from flexible_robot.dynamics import ArmParameters
-from flexible_robot.plant import FlexibleRobotPlant, NoiseParameters
+from flexible_robot.plant import FlexibleRobotPlant, InitialState, NoiseParameters
 
 _ARM_PARAMETERS = {
     "L1": ("m", "Length of link 1"),
@@ -32,17 +30,18 @@ _NOISE_PARAMETERS = {
     "sigma_delta": ("m", "Std of the noise on the measured tip deflections"),
     "seed": (None, "Seed of the noise generators (same seed gives an identical run)"),
 }
-#: Initial state: (name, default, unit, description), in the core's state order.
-_INITIAL_STATE = (
-    ("theta1_0", -0.927295218, "rad", "Initial absolute angle of link 1"),
-    ("theta2_0", 0.283794109, "rad", "Initial angle of link 2 relative to link 1's tip tangent"),
-    ("q1_0", 0.0, "1", "Initial modal amplitude of link 1"),
-    ("q2_0", 0.0, "1", "Initial modal amplitude of link 2"),
-    ("dtheta1_0", 0.0, "rad/s", "Initial rate of theta1"),
-    ("dtheta2_0", 0.0, "rad/s", "Initial rate of theta2"),
-    ("dq1_0", 0.0, "1/s", "Initial rate of q1"),
-    ("dq2_0", 0.0, "1/s", "Initial rate of q2"),
-)
+_INITIAL_STATE = {
+    "theta1_0": ("rad", "Initial absolute angle of link 1"),
+    "theta2_0": ("rad", "Initial angle of link 2 relative to link 1's tip tangent"),
+    "q1_0": ("1", "Initial modal amplitude of link 1"),
+    "q2_0": ("1", "Initial modal amplitude of link 2"),
+    "dtheta1_0": ("rad/s", "Initial rate of theta1"),
+    "dtheta2_0": ("rad/s", "Initial rate of theta2"),
+    "dq1_0": ("1/s", "Initial rate of q1"),
+    "dq2_0": ("1/s", "Initial rate of q2"),
+}
+_PARAMETER_GROUPS = ((ArmParameters, _ARM_PARAMETERS), (NoiseParameters, _NOISE_PARAMETERS),
+                     (InitialState, _INITIAL_STATE))
 _OUTPUTS = {
     "theta1": ("rad", "True absolute angle of link 1"),
     "theta2": ("rad", "True angle of link 2 relative to link 1's tip tangent"),
@@ -74,12 +73,10 @@ class FlexibleRobot(CoreSlave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        for group, table in ((ArmParameters, _ARM_PARAMETERS), (NoiseParameters, _NOISE_PARAMETERS)):
+        for group, table in _PARAMETER_GROUPS:
             for field in fields(group):
                 unit, description = table[field.name]
                 self.add_parameter(field.name, field.default, description, unit)
-        for name, default, unit, description in _INITIAL_STATE:
-            self.add_parameter(name, default, description, unit)
         self.add_parameter("substeps", 1, "RK4 steps per communication step")
         self.add_input("tau1", 0.0, "Torque applied at joint 1", "N.m")
         self.add_input("tau2", 0.0, "Torque applied at joint 2", "N.m")
@@ -87,15 +84,11 @@ class FlexibleRobot(CoreSlave):
             self.add_output(name, description, unit, depends_on=())
 
     def build_core(self):
-        arm = ArmParameters(**{f.name: float(getattr(self, f.name)) for f in fields(ArmParameters)})
-        noise = NoiseParameters(**{f.name: getattr(self, f.name) for f in fields(NoiseParameters)})
-        problems = arm.problems() + noise.problems()
+        arm, noise, initial_state = (group(**{f.name: getattr(self, f.name) for f in fields(group)})
+                                     for group, _ in _PARAMETER_GROUPS)
+        problems = arm.problems() + noise.problems() + initial_state.problems()
         if self.substeps < 1:
             problems.append(f"substeps = {self.substeps!r} must be >= 1")
-        initial_state = [getattr(self, name) for name, *_ in _INITIAL_STATE]
-        problems += [f"{name} = {value!r} must be finite"
-                     for (name, *_), value in zip(_INITIAL_STATE, initial_state)
-                     if not math.isfinite(value)]
         if problems:
             raise ParameterError(problems)
         return FlexibleRobotPlant(arm, noise, initial_state, self.substeps)

@@ -1,6 +1,6 @@
 """The plant as the FMU simulates it: the arm, its noise sources and its outputs."""
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 import math
 
 import numpy as np
@@ -55,6 +55,39 @@ class NoiseParameters:
         return found
 
 
+@dataclass(frozen=True)
+class InitialState:
+    """Initial state; the default angles put the tip at the square's start corner (6.3, −6.3).
+
+    Attributes
+    ----------
+    theta1_0, theta2_0 : float
+        Joint angles [rad] (elbow-up branch of the inverse kinematics).
+    q1_0, q2_0 : float
+        Modal amplitudes [-].
+    dtheta1_0, dtheta2_0, dq1_0, dq2_0 : float
+        Their rates [rad/s], [1/s].
+    """
+
+    theta1_0: float = -0.927295218
+    theta2_0: float = 0.283794109
+    q1_0: float = 0.0
+    q2_0: float = 0.0
+    dtheta1_0: float = 0.0
+    dtheta2_0: float = 0.0
+    dq1_0: float = 0.0
+    dq2_0: float = 0.0
+
+    def as_state(self) -> tuple:
+        """The state tuple ``(theta1, theta2, q1, q2, dtheta1, dtheta2, dq1, dq2)``."""
+        return tuple(float(getattr(self, f.name)) for f in fields(self))
+
+    def problems(self) -> list[str]:
+        """Return one message per non-finite value (empty when all are finite)."""
+        return [f"{f.name} = {getattr(self, f.name)!r} must be finite"
+                for f in fields(self) if not math.isfinite(getattr(self, f.name))]
+
+
 class _NormalStream:
     """Standard normal vectors of a fixed width, drawn in blocks from one generator."""
 
@@ -85,17 +118,17 @@ class FlexibleRobotPlant:
     ----------
     arm : ArmParameters
     noise : NoiseParameters
-    initial_state : sequence of 8 floats
-        ``(theta1, theta2, q1, q2, dtheta1, dtheta2, dq1, dq2)`` at the start [rad, m-less, rad/s, 1/s].
+    initial_state : InitialState
     substeps : int
         RK4 steps per communication step (≥ 1).
     """
 
-    def __init__(self, arm: ArmParameters, noise: NoiseParameters, initial_state, substeps: int = 1):
+    def __init__(self, arm: ArmParameters = ArmParameters(), noise: NoiseParameters = NoiseParameters(),
+                 initial_state: InitialState = InitialState(), substeps: int = 1):
         self.arm = FlexibleArm(arm)
         self.noise = noise
         self.substeps = substeps
-        self.state = tuple(float(v) for v in initial_state)
+        self.state = initial_state.as_state()
         process, measurement = (np.random.default_rng(s)
                                 for s in np.random.SeedSequence(noise.seed).spawn(2))
         self._process_noise = _NormalStream(process, 2)

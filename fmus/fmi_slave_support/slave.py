@@ -1,21 +1,28 @@
 """``CoreSlave``: a pythonfmu ``Fmi2Slave`` that delegates to a numerical core.
 
-Error statuses.  pythonfmu 0.7 turns every Python exception into ``fmi2Fatal`` and a
-``do_step`` that returns False into ``fmi2Discard``; it has no other error path.  So:
+Error statuses.  pythonfmu 0.7 turns a Python exception into ``fmi2Fatal`` and, measured
+here, corrupts the interpreter doing so (the importing process segfaults a few raises
+later); a ``do_step`` returning False is ``fmi2Discard``; it has no other error path.  So no
+exception ever leaves a :class:`CoreSlave`:
 
-* invalid parameters are logged (status ``fmi2Error``, category ``logStatusError``, naming
-  each parameter and its value) and then refused by raising, which the importer sees as
-  ``fmi2Fatal`` from ``fmi2ExitInitializationMode`` (or from ``fmi2GetReal`` in
-  initialisation mode): the instance is unusable, as it should be;
+* invalid parameters are logged when the core is built (at ``fmi2ExitInitializationMode``,
+  or at the first output read in initialisation mode) with status ``fmi2Error`` and
+  category ``logStatusError``, one message per parameter naming it and its value.  The
+  instance is then *refused*: its outputs are NaN and every ``fmi2DoStep`` returns
+  ``fmi2Discard`` with the same reasons;
 * a step that cannot be completed (a non-finite input, or the core raising an
   ``ArithmeticError``, e.g. because its state became non-finite) is logged the same way
   with the simulated time and returns ``fmi2Discard``; the core keeps the state it had
-  before the step.
+  before the step;
+* any other exception of the core is logged as an internal error with its traceback and
+  also returns ``fmi2Discard``.
 """
 
 from __future__ import annotations
 
+from abc import abstractmethod
 import math
+import traceback
 from typing import Callable, Sequence
 from xml.etree.ElementTree import Element, SubElement
 
@@ -62,6 +69,7 @@ class CoreSlave(Fmi2Slave):
         self._parameter_names: set[str] = set()
         self._input_names: list[str] = []
         self._core = None
+        self._refusal: list[str] = []
 
     # ------------------------------------------------------------ registration
     def add_parameter(self, name: str, default, description: str, unit: str | None = None):
@@ -109,11 +117,12 @@ class CoreSlave(Fmi2Slave):
         def set_parameter(value):
             setattr(self, name, value)
             self._core = None  # rebuilt from the new values when next needed
+            self._refusal = []
         return set_parameter
 
     def _output_getter(self, index) -> Callable:
         def get_output():
-            if self._core is None:
+            if self._core is None and not self._refusal:
                 self._prepare_core()
             return self._output_values[index]
         return get_output
@@ -151,41 +160,61 @@ class CoreSlave(Fmi2Slave):
         return root
 
     # ------------------------------------------------------------ FMI life cycle
+    def _log_error(self, message: str):
+        self.log(f"{self.instance_name}: {message}", Fmi2Status.error)
+
     def _prepare_core(self):
+        """Build the core, or record and log why the parameters are refused."""
         try:
             self._core = self.build_core()
         except ParameterError as error:
-            for problem in error.problems:
-                self.log(f"{self.instance_name}: invalid parameter {problem}", Fmi2Status.error)
-            raise
-        self._output_values[:] = self.core_outputs()
+            self._refusal = [f"invalid parameter {problem}" for problem in error.problems]
+        except Exception:  # never let an exception reach pythonfmu (see the module doc)
+            self._refusal = [f"internal error building the model:\n{traceback.format_exc()}"]
+        if self._refusal:
+            for reason in self._refusal:
+                self._log_error(reason)
+            self._output_values[:] = [math.nan] * len(self._output_values)
+        else:
+            self._output_values[:] = self.core_outputs()
 
     def exit_initialization_mode(self):
-        if self._core is None:
+        if self._core is None and not self._refusal:
             self._prepare_core()
 
     def do_step(self, current_time: float, step_size: float) -> bool:
+        if self._refusal:
+            self._log_error(f"step from t = {current_time:.9g} s refused: "
+                            + "; ".join(self._refusal))
+            return False
         for name in self._input_names:
             value = getattr(self, name)
             if not math.isfinite(value):
-                self.log(f"{self.instance_name}: input {name} = {value!r} is not finite "
-                         f"at t = {current_time:.9g} s; step discarded", Fmi2Status.error)
+                self._log_error(f"input {name} = {value!r} is not finite at "
+                                f"t = {current_time:.9g} s; step discarded")
                 return False
         try:
             self.core_step(current_time, step_size)
+            self._output_values[:] = self.core_outputs()
         except ArithmeticError as error:
-            self.log(f"{self.instance_name}: step from t = {current_time:.9g} s "
-                     f"(h = {step_size:.9g} s) discarded: {error}", Fmi2Status.error)
+            self._log_error(f"step from t = {current_time:.9g} s (h = {step_size:.9g} s) "
+                            f"discarded: {error}")
             return False
-        self._output_values[:] = self.core_outputs()
+        except Exception:  # never let an exception reach pythonfmu (see the module doc)
+            self._log_error(f"internal error in the step from t = {current_time:.9g} s; step "
+                            f"discarded:\n{traceback.format_exc()}")
+            return False
         return True
 
     # ------------------------------------------------------------ hooks
-    def build_core(self):  # pragma: no cover - abstract hook
-        raise NotImplementedError
+    @abstractmethod
+    def build_core(self):
+        """Create the numerical core from the parameters (:class:`ParameterError` if invalid)."""
 
-    def core_outputs(self) -> Sequence[float]:  # pragma: no cover - abstract hook
-        raise NotImplementedError
+    @abstractmethod
+    def core_outputs(self) -> Sequence[float]:
+        """The outputs of the core, in registration order."""
 
-    def core_step(self, current_time: float, step_size: float):  # pragma: no cover
-        raise NotImplementedError
+    @abstractmethod
+    def core_step(self, current_time: float, step_size: float):
+        """Advance the core by one communication step with the current inputs."""

@@ -1,0 +1,86 @@
+"""What the conformance harness needs to know of each FMU.
+
+Every FMU the project builds has one :class:`ConformanceCase` here; the harness in
+``test_conformance.py`` runs the same checks on each.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from flexible_robot import FlexibleRobotPlant
+from orchestrator.fmu_build import FMU_SOURCES
+
+
+@dataclass(frozen=True)
+class ConformanceCase:
+    """One FMU under test.
+
+    Attributes
+    ----------
+    model : str
+        Model name, a key of ``FMU_SOURCES``.
+    core_reference : callable
+        ``(times, inputs) -> outputs``: the core called directly on the input table of the
+        cross-check pair; ``inputs[k]`` is held over ``[times[k], times[k+1]]`` and
+        ``outputs[k]`` is the output row at ``times[k]``.
+    make_inputs : callable
+        ``times -> inputs``: the input table written to ``<Model>_in.csv``.
+    bad_parameters : list of (name, value)
+        Each one must be refused at initialisation.
+    seed_parameter : str or None
+        An Integer parameter that selects an independent random stream.
+    """
+
+    model: str
+    core_reference: Callable
+    make_inputs: Callable
+    bad_parameters: list = field(default_factory=list)
+    seed_parameter: str | None = None
+
+    @property
+    def folder(self) -> Path:
+        return FMU_SOURCES[self.model].folder
+
+    @property
+    def input_csv(self) -> Path:
+        return self.folder / f"{self.model}_in.csv"
+
+    @property
+    def reference_csv(self) -> Path:
+        return self.folder / f"{self.model}_ref.csv"
+
+
+def _plant_reference(times, inputs):
+    plant = FlexibleRobotPlant()
+    rows = [plant.outputs()]
+    for k in range(len(times) - 1):
+        plant.step(inputs[k][0], inputs[k][1], times[k + 1] - times[k])
+        rows.append(plant.outputs())
+    return np.array(rows)
+
+
+def _plant_inputs(times):
+    """Torques that excite both joints and both modes: steps, a chirp and a reversal."""
+    tau1 = np.where(times < 0.25, 20.0, -15.0) + 5.0 * np.sin(2 * np.pi * (2 + 8 * times) * times)
+    tau2 = 8.0 * np.sin(2 * np.pi * 3.0 * times) - np.where(times > 0.6, 10.0, 0.0)
+    return np.column_stack([tau1, tau2])
+
+
+CASES = [
+    ConformanceCase(
+        model="FlexibleRobot",
+        core_reference=_plant_reference,
+        make_inputs=_plant_inputs,
+        bad_parameters=[("L1", 0.0), ("L2", -4.5), ("EI1", 0.0), ("EI2", -1.0),
+                        ("rho1", 0.0), ("rho2", -0.3), ("Ja1", -1.0), ("Ja2", -10.0),
+                        ("mh2", -2.0), ("mp", -1.0), ("sigma_w", -0.5),
+                        ("sigma_theta", -1e-3), ("sigma_omega", -0.1), ("sigma_delta", -1.0),
+                        ("substeps", 0), ("L1", float("nan")), ("theta1_0", float("inf"))],
+        seed_parameter="seed",
+    ),
+]

@@ -1,0 +1,12 @@
+"""Session fixtures: the FMUs are built once per test session into a temporary folder."""
+
+import pytest
+
+from orchestrator.fmu_build import FMU_SOURCES, build_all
+
+
+@pytest.fixture(scope="session")
+def built_fmus(tmp_path_factory):
+    """Paths of every freshly built FMU, by model name."""
+    folder = tmp_path_factory.mktemp("fmus")
+    return dict(zip(FMU_SOURCES, build_all(folder)))
