@@ -8,5 +8,5 @@ from orchestrator.fmu_build import FMU_SOURCES, build_all
 @pytest.fixture(scope="session")
 def built_fmus(tmp_path_factory):
     """Paths of every freshly built FMU, by model name."""
-    folder = tmp_path_factory.mktemp("fmus")
-    return dict(zip(FMU_SOURCES, build_all(folder)))
+    build_dir = tmp_path_factory.mktemp("build")
+    return dict(zip(FMU_SOURCES, build_all(build_dir / "fmus")))

@@ -67,6 +67,12 @@ def test_every_variable_has_a_description_and_every_real_a_declared_unit(fmu):
             assert real.get("unit") in declared_units, variable.get("name")
 
 
+def test_every_variable_is_documented_in_the_fmu_readme(case, fmu):
+    readme = (case.folder / "README.md").read_text(encoding="utf-8")
+    for variable in fmpy.read_model_description(str(fmu)).modelVariables:
+        assert f"| `{variable.name}` | {variable.causality} |" in readme, variable.name
+
+
 def test_every_output_is_an_initial_unknown(fmu):
     description = fmpy.read_model_description(str(fmu))
     outputs = {v.name for v in description.modelVariables if v.causality == "output"}

@@ -1,0 +1,124 @@
+"""The FlexibleRobot plant: noise, determinism and divergence, core and FMU."""
+
+import math
+
+import numpy as np
+import pytest
+
+from flexible_robot import (FlexibleRobotPlant, InitialState, NoiseParameters, OUTPUT_NAMES,
+                            PlantDivergedError, ArmParameters)
+from tests.fmu_instance import open_instance
+
+from . import independent_model
+
+STATE = ["theta1", "theta2", "q1", "q2", "dtheta1", "dtheta2", "dq1", "dq2"]
+MEASURED = {"theta1_meas": ("theta1", "sigma_theta"), "theta2_meas": ("theta2", "sigma_theta"),
+            "dtheta1_meas": ("dtheta1", "sigma_omega"), "dtheta2_meas": ("dtheta2", "sigma_omega")}
+
+
+def _run(plant, steps, tau=(0.0, 0.0)):
+    rows = [plant.outputs()]
+    for _ in range(steps):
+        plant.step(*tau, 1e-3)
+        rows.append(plant.outputs())
+    return {name: np.array(column) for name, column in zip(OUTPUT_NAMES, zip(*rows))}
+
+
+def test_default_start_is_the_square_corner():
+    out = dict(zip(OUTPUT_NAMES, FlexibleRobotPlant().outputs()))
+    assert (out["x_tip"], out["y_tip"]) == pytest.approx((6.3, -6.3), abs=1e-8)
+
+
+def test_measurement_noise_has_the_requested_standard_deviations():
+    noise = NoiseParameters(sigma_w=0.0, sigma_theta=2e-3, sigma_omega=2e-2, sigma_delta=1e-3)
+    run = _run(FlexibleRobotPlant(noise=noise), 20000)
+    for measured, (true, sigma) in MEASURED.items():
+        error = run[measured] - run[true]
+        assert abs(error.mean()) < 4 * getattr(noise, sigma) / math.sqrt(len(error))
+        assert error.std() == pytest.approx(getattr(noise, sigma), rel=0.03)
+    deflection_error = run["delta1"] - 0.2 * run["q1"]
+    assert deflection_error.std() == pytest.approx(1e-3, rel=0.03)
+
+
+def test_without_noise_measurements_are_exact_and_rest_is_kept():
+    noise = NoiseParameters(sigma_w=0.0, sigma_theta=0.0, sigma_omega=0.0)
+    run = _run(FlexibleRobotPlant(noise=noise), 100)
+    for measured, (true, _) in MEASURED.items():
+        np.testing.assert_array_equal(run[measured], run[true])
+    assert np.all(run["dtheta1"] == 0.0) and np.all(run["energy"] == 0.0)
+
+
+def test_torque_disturbance_is_held_over_each_step_with_sigma_w():
+    # From rest, one step with w held: dθ̇ ≈ M⁻¹ w h to first order; estimate σ of w from it.
+    arm_inertia = FlexibleRobotPlant().arm.mass_matrix([0.0, 0.283794109, 0.0, 0.0])
+    kicks = []
+    noise = NoiseParameters(sigma_w=0.5, sigma_theta=0.0, sigma_omega=0.0)
+    for seed in range(400):
+        plant = FlexibleRobotPlant(noise=NoiseParameters(**{**noise.__dict__, "seed": seed}))
+        plant.step(0.0, 0.0, 1e-3)
+        _, _, _, _, a, b, c, d = plant.state
+        kicks.append((arm_inertia @ np.array([a, b, c, d]) / 1e-3)[:2])
+    kicks = np.array(kicks)
+    assert kicks.std(axis=0) == pytest.approx([0.5, 0.5], rel=0.1)
+    assert abs(np.corrcoef(kicks.T)[0, 1]) < 0.15
+
+
+def test_sigma_only_scales_the_shared_draws():
+    low = _run(FlexibleRobotPlant(noise=NoiseParameters(sigma_theta=1e-3)), 50)
+    high = _run(FlexibleRobotPlant(noise=NoiseParameters(sigma_theta=2e-3)), 50)
+    np.testing.assert_allclose(high["theta1_meas"] - high["theta1"],
+                               2 * (low["theta1_meas"] - low["theta1"]), rtol=1e-9, atol=1e-15)
+
+
+def test_a_diverging_step_raises_and_keeps_the_state():
+    plant = FlexibleRobotPlant()
+    before = plant.state
+    with pytest.raises(PlantDivergedError, match="non-finite"):
+        plant.step(1e300, 0.0, 1e-3)
+    assert plant.state == before
+
+
+def test_substeps_refine_the_integration():
+    coarse = FlexibleRobotPlant(noise=NoiseParameters(sigma_w=0.0), substeps=1)
+    fine = FlexibleRobotPlant(noise=NoiseParameters(sigma_w=0.0), substeps=4)
+    finest = FlexibleRobotPlant(noise=NoiseParameters(sigma_w=0.0), substeps=16)
+    for plant in (coarse, fine, finest):
+        for _ in range(200):
+            plant.step(50.0, -20.0, 1e-2)
+    err_coarse = np.abs(np.subtract(coarse.state, finest.state)).max()
+    err_fine = np.abs(np.subtract(fine.state, finest.state)).max()
+    assert err_fine < err_coarse / 50
+
+
+def test_fmu_conserves_energy_over_ten_seconds(built_fmus):
+    start = {"sigma_w": 0.0, "zeta_s": 0.0, "q1_0": 0.05, "q2_0": -0.03,
+             "dtheta1_0": 0.3, "dtheta2_0": -0.5, "dq2_0": 0.4}
+    names = STATE + ["energy"]
+    with open_instance(built_fmus["FlexibleRobot"], "energy") as instance:
+        instance.initialize(start)
+        out_vr = instance.vr(names)
+        rows = [instance.slave.getReal(out_vr)]
+        for k in range(10_000):
+            instance.slave.doStep(k * 1e-3, 1e-3)
+            if k % 500 == 499:
+                rows.append(instance.slave.getReal(out_vr))
+    rows = np.array(rows)
+    reported = rows[:, -1]
+    assert np.abs(reported / reported[0] - 1.0).max() < 1e-6
+    p = {f: getattr(ArmParameters(), f) for f in ArmParameters.__dataclass_fields__}
+    independent = np.array([independent_model.energy(row[:8], p) for row in rows])
+    assert np.abs(independent / independent[0] - 1.0).max() < 1e-6
+    np.testing.assert_allclose(reported, independent, rtol=1e-10)
+    assert rows[-1, 0] != rows[0, 0]  # it did move
+
+
+def test_initial_state_parameters_reach_the_outputs_in_initialisation_mode(built_fmus):
+    with open_instance(built_fmus["FlexibleRobot"], "init") as instance:
+        instance.slave.setupExperiment(startTime=0.0)
+        instance.slave.enterInitializationMode()
+        instance.set({"theta1_0": 0.0, "theta2_0": 0.0})
+        assert instance.get(["x_tip", "y_tip", "theta1"]) == pytest.approx([9.0, 0.0, 0.0])
+        instance.set({"theta2_0": math.pi / 2})
+        assert instance.get(["x_tip", "y_tip"]) == pytest.approx([4.5, 4.5])
+        instance.slave.exitInitializationMode()
+        assert instance.get(["theta2"]) == pytest.approx([math.pi / 2])
