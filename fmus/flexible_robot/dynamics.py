@@ -24,6 +24,7 @@ import math
 import numpy as np
 
 from .mode_shape import BETA_1, ModeShape
+from .validation import non_negative, positive
 
 
 @dataclass(frozen=True)
@@ -68,15 +69,9 @@ class ArmParameters:
 
     def problems(self) -> list[str]:
         """Return one message per invalid parameter (empty when all are valid)."""
-        found = []
-        for name in ("L1", "L2", "EI1", "EI2", "rho1", "rho2"):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value > 0.0):
-                found.append(f"{name} = {value!r} must be finite and > 0")
-        for name in ("Ja1", "Ja2", "mh2", "mp", "zeta_s"):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value >= 0.0):
-                found.append(f"{name} = {value!r} must be finite and >= 0")
+        found = (positive(self, ("L1", "L2", "EI1", "EI2", "rho1", "rho2"))
+                 + non_negative(self, ("Ja1", "Ja2", "mh2", "mp", "zeta_s"))
+                 + positive(self, ("beta",)))
         if not (math.isfinite(self.A) and self.A != 0.0):
             found.append(f"A = {self.A!r} must be finite and non-zero")
         return found

@@ -6,6 +6,7 @@ import math
 import numpy as np
 
 from .dynamics import ArmParameters, FlexibleArm
+from .validation import finite, non_negative
 
 #: Output order of :meth:`FlexibleRobotPlant.outputs` (the FMU's output variables).
 OUTPUT_NAMES = (
@@ -47,9 +48,7 @@ class NoiseParameters:
 
     def problems(self) -> list[str]:
         """Return one message per invalid parameter (empty when all are valid)."""
-        found = [f"{name} = {getattr(self, name)!r} must be finite and >= 0"
-                 for name in ("sigma_w", "sigma_theta", "sigma_omega", "sigma_delta")
-                 if not (math.isfinite(getattr(self, name)) and getattr(self, name) >= 0.0)]
+        found = non_negative(self, ("sigma_w", "sigma_theta", "sigma_omega", "sigma_delta"))
         if self.seed < 0:
             found.append(f"seed = {self.seed!r} must be >= 0")
         return found
@@ -84,8 +83,7 @@ class InitialState:
 
     def problems(self) -> list[str]:
         """Return one message per non-finite value (empty when all are finite)."""
-        return [f"{f.name} = {getattr(self, f.name)!r} must be finite"
-                for f in fields(self) if not math.isfinite(getattr(self, f.name))]
+        return finite(self, [f.name for f in fields(self)])
 
 
 class _NormalStream:

@@ -16,7 +16,7 @@ from fmpy.fmi1 import FMICallException
 from fmpy.validation import validate_fmu
 from lxml import etree
 
-from orchestrator.fmu_build import FMU_SOURCES
+from orchestrator.fmu_build import FMU_SOURCES, package_folder
 from tests.fmu_instance import open_instance
 
 from .cases import CASES
@@ -83,7 +83,7 @@ def test_bundled_shared_packages_are_identical_to_the_source(case, fmu):
     source = FMU_SOURCES[case.model]
     with zipfile.ZipFile(fmu) as archive:
         for package in (source.package, *source.shared):
-            for module in (source.folder.parent / package).glob("*.py"):
+            for module in package_folder(package).glob("*.py"):
                 if module.name.endswith("_slave.py"):
                     continue
                 bundled = archive.read(f"resources/{package}/{module.name}")

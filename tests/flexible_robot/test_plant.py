@@ -1,5 +1,6 @@
 """The FlexibleRobot plant: noise, determinism and divergence, core and FMU."""
 
+import dataclasses
 import math
 
 import numpy as np
@@ -54,7 +55,7 @@ def test_torque_disturbance_is_held_over_each_step_with_sigma_w():
     kicks = []
     noise = NoiseParameters(sigma_w=0.5, sigma_theta=0.0, sigma_omega=0.0)
     for seed in range(400):
-        plant = FlexibleRobotPlant(noise=NoiseParameters(**{**noise.__dict__, "seed": seed}))
+        plant = FlexibleRobotPlant(noise=dataclasses.replace(noise, seed=seed))
         plant.step(0.0, 0.0, 1e-3)
         _, _, _, _, a, b, c, d = plant.state
         kicks.append((arm_inertia @ np.array([a, b, c, d]) / 1e-3)[:2])
