@@ -58,7 +58,7 @@ FMU_SOURCES = {
     source.model: source
     for source in (
         FmuSource("FlexibleRobot", "flexible_robot", "flexible_robot_slave.py",
-                  ("fmi_slave_support",), ("numpy>=1.24",)),
+                  ("fmi_slave_support", "model_parameters", "rigid_arm"), ("numpy>=1.24",)),
     )
 }
 

@@ -18,63 +18,54 @@ plain floats: for 4×4 systems the interpreter is several times faster than nump
 per-call overhead.
 """
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 import math
 
 import numpy as np
 
 from .mode_shape import BETA_1, ModeShape
-from .validation import non_negative, positive
+from model_parameters import non_negative, parameter, positive
+from rigid_arm import RigidArmParameters
 
 
 @dataclass(frozen=True)
-class ArmParameters:
-    """Physical parameters of the arm; defaults are those of MODEL.md §1 (SI units).
+class ArmParameters(RigidArmParameters):
+    """Physical parameters of the flexible arm; defaults are those of MODEL.md §1 (SI units).
+
+    The mass geometry (``L1, L2, rho1, rho2, Ja1, Ja2, mh2, mp``) is inherited from
+    :class:`rigid_arm.RigidArmParameters`; the flexible arm adds:
 
     Attributes
     ----------
-    L1, L2 : float
-        Link lengths [m].
     EI1, EI2 : float
         Flexural rigidities [N·m²].
-    rho1, rho2 : float
-        Linear mass densities [kg/m].
     A : float
         Mode-shape amplitude constant of eq. (8) [-].
-    Ja1, Ja2 : float
-        Reflected actuator inertias of the joints [kg·m²].
-    mh2 : float
-        Elbow hub point mass at link 1's tip [kg].
-    mp : float
-        Payload point mass at link 2's tip [kg].
     zeta_s : float
         Modal (structural) damping ratio of each link [-].
     beta : float
         Root of the clamped-free characteristic equation used for both links.
     """
 
-    L1: float = 4.5
-    L2: float = 4.5
-    EI1: float = 1676.0
-    EI2: float = 1676.0
-    rho1: float = 0.335
-    rho2: float = 0.335
-    A: float = 0.1
-    Ja1: float = 10.0
-    Ja2: float = 10.0
-    mh2: float = 0.0
-    mp: float = 0.0
-    zeta_s: float = 0.0
-    beta: float = BETA_1
+    EI1: float = parameter(1676.0, "N.m2", "Flexural rigidity of link 1")
+    EI2: float = parameter(1676.0, "N.m2", "Flexural rigidity of link 2")
+    A: float = parameter(0.1, "1", "Amplitude constant of the assumed mode shape (eq. 8); "
+                         "tip deflection = 2*A*q")
+    zeta_s: float = parameter(0.0, "1", "Modal (structural) damping ratio of each link")
+    beta: float = parameter(BETA_1, "1", "Root of cos(b)cosh(b)+1=0 used for the mode shape "
+                            "(first root)")
 
     def problems(self) -> list[str]:
         """Return one message per invalid parameter (empty when all are valid)."""
-        found = (positive(self, ("L1", "L2", "EI1", "EI2", "rho1", "rho2"))
-                 + non_negative(self, ("Ja1", "Ja2", "mh2", "mp", "zeta_s"))
-                 + positive(self, ("beta",)))
+        found = (super().problems() + positive(self, ("EI1", "EI2", "beta"))
+                 + non_negative(self, ("zeta_s",)))
         if not (math.isfinite(self.A) and self.A != 0.0):
             found.append(f"A = {self.A!r} must be finite and non-zero")
         return found
+
+    def rigid(self) -> RigidArmParameters:
+        """The mass geometry alone (the rigid-link model's parameters)."""
+        return RigidArmParameters(**{f.name: getattr(self, f.name) for f in fields(RigidArmParameters)})
 
 
 @dataclass(frozen=True)

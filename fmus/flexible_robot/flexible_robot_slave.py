@@ -1,47 +1,12 @@
 """FMI 2.0 co-simulation slave ``FlexibleRobot``: maps MODEL.md §1's variables onto the core."""
 
-from dataclasses import fields
-
 from pythonfmu.default_experiment import DefaultExperiment
 
 from fmi_slave_support import CoreSlave, ParameterError
 from flexible_robot.dynamics import ArmParameters
 from flexible_robot.plant import FlexibleRobotPlant, InitialState, NoiseParameters
 
-_ARM_PARAMETERS = {
-    "L1": ("m", "Length of link 1"),
-    "L2": ("m", "Length of link 2"),
-    "EI1": ("N.m2", "Flexural rigidity of link 1"),
-    "EI2": ("N.m2", "Flexural rigidity of link 2"),
-    "rho1": ("kg/m", "Linear mass density of link 1"),
-    "rho2": ("kg/m", "Linear mass density of link 2"),
-    "A": ("1", "Amplitude constant of the assumed mode shape (eq. 8); tip deflection = 2*A*q"),
-    "Ja1": ("kg.m2", "Reflected actuator inertia of joint 1"),
-    "Ja2": ("kg.m2", "Reflected actuator inertia of joint 2"),
-    "mh2": ("kg", "Point mass of the elbow hub at link 1's tip"),
-    "mp": ("kg", "Point payload mass at link 2's tip"),
-    "zeta_s": ("1", "Modal (structural) damping ratio of each link"),
-    "beta": ("1", "Root of cos(b)cosh(b)+1=0 used for the mode shape (first root)"),
-}
-_NOISE_PARAMETERS = {
-    "sigma_w": ("N.m", "Std of the torque disturbance on each joint, held over a communication step"),
-    "sigma_theta": ("rad", "Std of the measurement noise on the joint angles"),
-    "sigma_omega": ("rad/s", "Std of the measurement noise on the joint rates"),
-    "sigma_delta": ("m", "Std of the noise on the measured tip deflections"),
-    "seed": (None, "Seed of the noise generators (same seed gives an identical run)"),
-}
-_INITIAL_STATE = {
-    "theta1_0": ("rad", "Initial absolute angle of link 1"),
-    "theta2_0": ("rad", "Initial angle of link 2 relative to link 1's tip tangent"),
-    "q1_0": ("1", "Initial modal amplitude of link 1"),
-    "q2_0": ("1", "Initial modal amplitude of link 2"),
-    "dtheta1_0": ("rad/s", "Initial rate of theta1"),
-    "dtheta2_0": ("rad/s", "Initial rate of theta2"),
-    "dq1_0": ("1/s", "Initial rate of q1"),
-    "dq2_0": ("1/s", "Initial rate of q2"),
-}
-_PARAMETER_GROUPS = ((ArmParameters, _ARM_PARAMETERS), (NoiseParameters, _NOISE_PARAMETERS),
-                     (InitialState, _INITIAL_STATE))
+_PARAMETER_GROUPS = (ArmParameters, NoiseParameters, InitialState)
 _OUTPUTS = {
     "theta1": ("rad", "True absolute angle of link 1"),
     "theta2": ("rad", "True angle of link 2 relative to link 1's tip tangent"),
@@ -73,10 +38,8 @@ class FlexibleRobot(CoreSlave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        for group, table in _PARAMETER_GROUPS:
-            for field in fields(group):
-                unit, description = table[field.name]
-                self.add_parameter(field.name, field.default, description, unit)
+        for group in _PARAMETER_GROUPS:
+            self.add_parameter_group(group)
         self.add_parameter("substeps", 1, "RK4 steps per communication step")
         self.add_input("tau1", 0.0, "Torque applied at joint 1", "N.m")
         self.add_input("tau2", 0.0, "Torque applied at joint 2", "N.m")
@@ -84,8 +47,7 @@ class FlexibleRobot(CoreSlave):
             self.add_output(name, description, unit, depends_on=())
 
     def build_core(self):
-        arm, noise, initial_state = (group(**{f.name: getattr(self, f.name) for f in fields(group)})
-                                     for group, _ in _PARAMETER_GROUPS)
+        arm, noise, initial_state = map(self.parameter_group, _PARAMETER_GROUPS)
         problems = arm.problems() + noise.problems() + initial_state.problems()
         if self.substeps < 1:
             problems.append(f"substeps = {self.substeps!r} must be >= 1")

@@ -6,7 +6,7 @@ import math
 import numpy as np
 
 from .dynamics import ArmParameters, FlexibleArm
-from .validation import finite, non_negative
+from model_parameters import finite, non_negative, parameter
 
 #: Output order of :meth:`FlexibleRobotPlant.outputs` (the FMU's output variables).
 OUTPUT_NAMES = (
@@ -40,11 +40,12 @@ class NoiseParameters:
         Seed of the generators; the same seed gives a bit-identical run.
     """
 
-    sigma_w: float = 0.5
-    sigma_theta: float = 2e-3
-    sigma_omega: float = 2e-2
-    sigma_delta: float = 0.0
-    seed: int = 1
+    sigma_w: float = parameter(0.5, "N.m", "Std of the torque disturbance on each joint, "
+                               "held over a communication step")
+    sigma_theta: float = parameter(2e-3, "rad", "Std of the measurement noise on the joint angles")
+    sigma_omega: float = parameter(2e-2, "rad/s", "Std of the measurement noise on the joint rates")
+    sigma_delta: float = parameter(0.0, "m", "Std of the noise on the measured tip deflections")
+    seed: int = parameter(1, None, "Seed of the noise generators (same seed gives an identical run)")
 
     def problems(self) -> list[str]:
         """Return one message per invalid parameter (empty when all are valid)."""
@@ -68,14 +69,15 @@ class InitialState:
         Their rates [rad/s], [1/s].
     """
 
-    theta1_0: float = -0.927295218
-    theta2_0: float = 0.283794109
-    q1_0: float = 0.0
-    q2_0: float = 0.0
-    dtheta1_0: float = 0.0
-    dtheta2_0: float = 0.0
-    dq1_0: float = 0.0
-    dq2_0: float = 0.0
+    theta1_0: float = parameter(-0.927295218, "rad", "Initial absolute angle of link 1")
+    theta2_0: float = parameter(0.283794109, "rad",
+                                "Initial angle of link 2 relative to link 1's tip tangent")
+    q1_0: float = parameter(0.0, "1", "Initial modal amplitude of link 1")
+    q2_0: float = parameter(0.0, "1", "Initial modal amplitude of link 2")
+    dtheta1_0: float = parameter(0.0, "rad/s", "Initial rate of theta1")
+    dtheta2_0: float = parameter(0.0, "rad/s", "Initial rate of theta2")
+    dq1_0: float = parameter(0.0, "1/s", "Initial rate of q1")
+    dq2_0: float = parameter(0.0, "1/s", "Initial rate of q2")
 
     def as_state(self) -> tuple:
         """The state tuple ``(theta1, theta2, q1, q2, dtheta1, dtheta2, dq1, dq2)``."""

@@ -21,6 +21,7 @@ exception ever leaves a :class:`CoreSlave`:
 from __future__ import annotations
 
 from abc import abstractmethod
+import dataclasses
 import math
 import traceback
 from typing import Callable, Sequence
@@ -70,6 +71,7 @@ class CoreSlave(Fmi2Slave):
         self._input_names: list[str] = []
         self._core = None
         self._refusal: list[str] = []
+        self._outputs_stale = False
 
     # ------------------------------------------------------------ registration
     def add_parameter(self, name: str, default, description: str, unit: str | None = None):
@@ -82,10 +84,33 @@ class CoreSlave(Fmi2Slave):
         self._parameter_names.add(name)
         self._note_unit(name, unit)
 
-    def add_input(self, name: str, start: float, description: str, unit: str | None = None):
-        """Register a continuous Real input with its start value."""
+    def add_parameter_group(self, group):
+        """Register every field of the dataclass ``group`` as a parameter.
+
+        The fields carry their unit and description (``model_parameters.parameter``).
+        """
+        for field in dataclasses.fields(group):
+            self.add_parameter(field.name, field.default, field.metadata["description"],
+                               field.metadata["unit"])
+
+    def parameter_group(self, group):
+        """An instance of the dataclass ``group`` from the current parameter values."""
+        return group(**{field.name: getattr(self, field.name) for field in dataclasses.fields(group)})
+
+    def add_input(self, name: str, start: float, description: str, unit: str | None = None,
+                  feedthrough: bool = False):
+        """Register a continuous Real input with its start value.
+
+        Parameters
+        ----------
+        feedthrough : bool
+            The outputs depend on this input at the same instant: setting it makes the
+            outputs be recomputed (``core_outputs``) when next read.
+        """
         setattr(self, name, start)
-        self.register_variable(Real(name, causality=Fmi2Causality.input, description=description))
+        setter = self._feedthrough_setter(name) if feedthrough else None
+        self.register_variable(Real(name, causality=Fmi2Causality.input, description=description,
+                                    setter=setter))
         self._input_names.append(name)
         self._note_unit(name, unit)
 
@@ -120,10 +145,19 @@ class CoreSlave(Fmi2Slave):
             self._refusal = []
         return set_parameter
 
+    def _feedthrough_setter(self, name) -> Callable:
+        def set_input(value):
+            setattr(self, name, value)
+            self._outputs_stale = True
+        return set_input
+
     def _output_getter(self, index) -> Callable:
         def get_output():
-            if self._core is None and not self._refusal:
-                self._prepare_core()
+            if self._core is None:
+                if not self._refusal:
+                    self._prepare_core()
+            elif self._outputs_stale:
+                self._refresh_outputs()
             return self._output_values[index]
         return get_output
 
@@ -176,7 +210,15 @@ class CoreSlave(Fmi2Slave):
                 self._log_error(reason)
             self._output_values[:] = [math.nan] * len(self._output_values)
         else:
+            self._refresh_outputs()
+
+    def _refresh_outputs(self):
+        self._outputs_stale = False
+        try:
             self._output_values[:] = self.core_outputs()
+        except Exception:  # never let an exception reach pythonfmu (see the module doc)
+            self._log_error(f"internal error computing the outputs:\n{traceback.format_exc()}")
+            self._output_values[:] = [math.nan] * len(self._output_values)
 
     def exit_initialization_mode(self):
         if self._core is None and not self._refusal:
@@ -196,6 +238,7 @@ class CoreSlave(Fmi2Slave):
         try:
             self.core_step(current_time, step_size)
             self._output_values[:] = self.core_outputs()
+            self._outputs_stale = False
         except ArithmeticError as error:
             self._log_error(f"step from t = {current_time:.9g} s (h = {step_size:.9g} s) "
                             f"discarded: {error}")

@@ -167,5 +167,5 @@ def test_structural_damping_dissipates_energy_monotonically():
 
 def test_invalid_parameters_are_each_named():
     problems = ArmParameters(L1=0.0, EI2=-1.0, rho1=float("nan"), Ja2=-1.0, A=0.0).problems()
-    assert [p.split(" ")[0] for p in problems] == ["L1", "EI2", "rho1", "Ja2", "A"]
+    assert sorted(p.split(" ")[0] for p in problems) == ["A", "EI2", "Ja2", "L1", "rho1"]
     assert ArmParameters().problems() == []

@@ -1,0 +1,74 @@
+"""The FLAEKF's fading weight α as a scikit-fuzzy Mamdani system (paper Table I, Fig. 2).
+
+Inputs ``mean_in`` (normalised residual mean) and ``pz_in`` (normalised residual
+covariance), both on [0, 1], and the output ``alpha`` on [1, alpha_max] each carry four
+triangular sets Z, S, M, L peaking at 0, 1/3, 2/3 and 1 of their range (shoulders at the
+ends).  The rule matrix (row P_z, column Mean) is Table I.  :func:`alpha_control_system`
+is the single source of truth; :class:`FuzzyAlpha` evaluates it per step in closed form.
+"""
+
+import numpy as np
+import skfuzzy as fuzz
+from skfuzzy import control as ctrl
+
+from fuzzy_inference import TwoInputMamdani
+
+LEVELS = ("Z", "S", "M", "L")
+
+#: Table I: for each P_z level (row), α's level for Mean = Z, S, M, L (columns).
+TABLE_I = {
+    "Z": ("Z", "S", "M", "L"),
+    "S": ("S", "M", "L", "L"),
+    "M": ("M", "L", "L", "L"),
+    "L": ("L", "L", "L", "L"),
+}
+
+#: Universe samples. Vertices fall on samples (601 = 3·200 + 1, 2401 = 3·800 + 1), so the
+#: sampled triangles are exact; the output's fine sampling keeps skfuzzy's own centroid
+#: within 1e-7 of the exact one.
+INPUT_SAMPLES = 601
+OUTPUT_SAMPLES = 2401
+
+
+def _add_levels(variable, low, high):
+    peaks = [low + k * (high - low) / 3.0 for k in range(4)]
+    corners = [(peaks[0], peaks[0], peaks[1]), (peaks[0], peaks[1], peaks[2]),
+               (peaks[1], peaks[2], peaks[3]), (peaks[2], peaks[3], peaks[3])]
+    for level, corner in zip(LEVELS, corners):
+        variable[level] = fuzz.trimf(variable.universe, list(corner))
+
+
+def alpha_control_system(alpha_max: float) -> ctrl.ControlSystem:
+    """The α system for ``alpha_max`` > 1, as a ``skfuzzy.control.ControlSystem``."""
+    mean_in = ctrl.Antecedent(np.linspace(0.0, 1.0, INPUT_SAMPLES), "mean_in")
+    pz_in = ctrl.Antecedent(np.linspace(0.0, 1.0, INPUT_SAMPLES), "pz_in")
+    alpha = ctrl.Consequent(np.linspace(1.0, alpha_max, OUTPUT_SAMPLES), "alpha",
+                            defuzzify_method="centroid")
+    for variable, (low, high) in ((mean_in, (0.0, 1.0)), (pz_in, (0.0, 1.0)),
+                                  (alpha, (1.0, alpha_max))):
+        _add_levels(variable, low, high)
+    rules = [ctrl.Rule(pz_in[pz_level] & mean_in[mean_level], alpha[out_level])
+             for pz_level, row in TABLE_I.items()
+             for mean_level, out_level in zip(LEVELS, row)]
+    return ctrl.ControlSystem(rules)
+
+
+class FuzzyAlpha:
+    """α(mean_in, pz_in) ∈ [1, alpha_max]; exactly 1 when ``alpha_max`` is 1.
+
+    Parameters
+    ----------
+    alpha_max : float
+        Upper end of α's universe (≥ 1).
+    """
+
+    def __init__(self, alpha_max: float):
+        self.alpha_max = alpha_max
+        self._surface = (None if alpha_max == 1.0 else
+                         TwoInputMamdani(alpha_control_system(alpha_max), "mean_in", "pz_in",
+                                         "alpha"))
+
+    def __call__(self, mean_in: float, pz_in: float) -> float:
+        if self._surface is None:
+            return 1.0
+        return self._surface(mean_in, pz_in)

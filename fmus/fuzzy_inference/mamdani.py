@@ -1,0 +1,231 @@
+"""Closed-form min/max/centroid inference for two-input scikit-fuzzy systems.
+
+``skfuzzy.control`` represents every membership function by its samples on the variable's
+universe and interpolates linearly between them, so each one *is* a piecewise-linear
+function; :class:`PiecewiseLinear` keeps just its vertices.  With rule strengths
+``c_j = max over rules (min(μ_a, μ_b))`` per output term, the aggregated output
+``μ(y) = max_j min(c_j, MF_j(y))`` is again piecewise linear; its breakpoints are the
+vertices, the cut points ``MF_j(y) = c_j`` and the crossings of the clipped terms, all
+found in closed form, so the centroid ``∫yμ / ∫μ`` is exact.
+
+skfuzzy itself adds the cut points to a sampled universe but not the crossings of two
+clipped terms, so it agrees with the exact centroid to the resolution of that universe
+(the tests bound the difference).
+"""
+
+from __future__ import annotations
+
+from bisect import bisect_right
+from dataclasses import dataclass
+
+import numpy as np
+from skfuzzy.control.antecedent_consequent import accumulation_max
+
+_COLLINEAR = 1e-9
+
+#: Accumulations equal to the maximum: skfuzzy's default wraps np.fmax.
+_MAX_ACCUMULATIONS = (np.fmax, accumulation_max)
+
+
+@dataclass(frozen=True)
+class PiecewiseLinear:
+    """A function linear between the vertices ``xs`` (ascending), constant outside them."""
+
+    xs: tuple
+    ys: tuple
+
+    @classmethod
+    def from_samples(cls, universe, values) -> "PiecewiseLinear":
+        """Vertices of the linear interpolant of ``values`` sampled on ``universe``."""
+        x = np.asarray(universe, dtype=float)
+        y = np.asarray(values, dtype=float)
+        slopes = np.diff(y) / np.diff(x)
+        scale = max(1.0, float(np.abs(slopes).max()))
+        keep = [0] + [i for i in range(1, len(x) - 1)
+                      if abs(slopes[i] - slopes[i - 1]) > _COLLINEAR * scale] + [len(x) - 1]
+        return cls(tuple(float(x[i]) for i in keep), tuple(float(y[i]) for i in keep))
+
+    def __call__(self, value: float) -> float:
+        xs, ys = self.xs, self.ys
+        if value <= xs[0]:
+            return ys[0]
+        if value >= xs[-1]:
+            return ys[-1]
+        i = bisect_right(xs, value) - 1
+        t = (value - xs[i]) / (xs[i + 1] - xs[i])
+        return ys[i] + t * (ys[i + 1] - ys[i])
+
+
+class _Partition:
+    """The terms of one variable, cut at the union of their vertices into linear pieces.
+
+    ``labels`` names the terms by index; ``pieces[i]`` lists ``(index, slope, intercept)``
+    for every term that is not zero throughout ``[breaks[i], breaks[i+1]]``.
+    """
+
+    def __init__(self, terms: dict[str, PiecewiseLinear]):
+        self.labels = tuple(terms)
+        self.breaks = tuple(sorted({x for f in terms.values() for x in f.xs}))
+        self.pieces = []
+        for lo, hi in zip(self.breaks, self.breaks[1:]):
+            interval = []
+            for index, f in enumerate(terms.values()):
+                y_lo, y_hi = f(lo), f(hi)
+                if y_lo > 0.0 or y_hi > 0.0:
+                    slope = (y_hi - y_lo) / (hi - lo)
+                    interval.append((index, slope, y_lo - slope * lo))
+            self.pieces.append(tuple(interval))
+        self._last = len(self.pieces) - 1
+
+    def memberships(self, value: float):
+        """``(index, μ)`` of the terms with non-zero membership of ``value`` (clipped)."""
+        breaks = self.breaks
+        if value < breaks[0]:
+            value = breaks[0]
+        elif value > breaks[-1]:
+            value = breaks[-1]
+        i = bisect_right(breaks, value) - 1
+        if i > self._last:
+            i = self._last
+        found = []
+        for index, slope, intercept in self.pieces[i]:
+            mu = slope * value + intercept
+            if mu > 0.0:
+                found.append((index, mu))
+        return found
+
+
+def _term_functions(variable) -> dict[str, PiecewiseLinear]:
+    return {label: PiecewiseLinear.from_samples(variable.universe, term.mf)
+            for label, term in variable.terms.items()}
+
+
+class TwoInputMamdani:
+    """Evaluate a two-input, one-output skfuzzy ``ControlSystem`` exactly and fast.
+
+    Parameters
+    ----------
+    system : skfuzzy.control.ControlSystem
+        Rules of the form ``IF first is A AND second is B THEN output is C`` with the
+        default ``fmin`` conjunction, ``fmax`` accumulation and centroid defuzzification.
+    first, second, output : str
+        Labels of the two antecedents and the consequent.
+
+    Raises
+    ------
+    ValueError
+        If the system is not of that form, or an output interval is covered by more than
+        two terms (the closed-form centroid handles at most two overlapping terms).
+    """
+
+    def __init__(self, system, first: str, second: str, output: str):
+        variables = {}
+        rules = {}
+        for rule in system.rules:
+            antecedent = rule.antecedent
+            if getattr(antecedent, "kind", None) != "and" or rule.and_func is not np.fmin:
+                raise ValueError(f"rule {rule} is not an fmin AND of two terms")
+            consequents = rule.consequent
+            if len(consequents) != 1 or consequents[0].weight != 1.0:
+                raise ValueError(f"rule {rule} must have one unweighted consequent")
+            terms = {t.parent.label: t for t in (antecedent.term1, antecedent.term2)}
+            if set(terms) != {first, second}:
+                raise ValueError(f"rule {rule} does not combine {first} and {second}")
+            out_term = consequents[0].term
+            if out_term.parent.label != output:
+                raise ValueError(f"rule {rule} does not conclude on {output}")
+            for t in (*terms.values(), out_term):
+                variables[t.parent.label] = t.parent
+            rules[(terms[first].label, terms[second].label)] = out_term.label
+        self.rules = rules
+        consequent = variables[output]
+        if (consequent.defuzzify_method != "centroid"
+                or consequent.accumulation_method not in _MAX_ACCUMULATIONS):
+            raise ValueError(f"{output} must use fmax accumulation and centroid defuzzification")
+        self._first = _Partition(_term_functions(variables[first]))
+        self._second = _Partition(_term_functions(variables[second]))
+        self._output = _Partition(_term_functions(consequent))
+        if any(len(pieces) > 2 for pieces in self._output.pieces):
+            raise ValueError(f"more than two terms of {output} overlap")
+        out_index = {label: i for i, label in enumerate(self._output.labels)}
+        # _table[a][b]: index of the output term of the rule (a, b), or None.
+        self._table = [[out_index[rules[(la, lb)]] if (la, lb) in rules else None
+                        for lb in self._second.labels] for la in self._first.labels]
+        self._intervals = tuple(zip(self._output.breaks, self._output.breaks[1:],
+                                    self._output.pieces))
+
+    def __call__(self, first: float, second: float) -> float:
+        """Crisp output for crisp inputs (each clipped to its universe)."""
+        cuts = [0.0] * len(self._output.labels)
+        table = self._table
+        second_memberships = self._second.memberships(second)
+        for index_a, mu_a in self._first.memberships(first):
+            row = table[index_a]
+            for index_b, mu_b in second_memberships:
+                out = row[index_b]
+                if out is not None:
+                    strength = mu_a if mu_a < mu_b else mu_b
+                    if strength > cuts[out]:
+                        cuts[out] = strength
+        area = moment = 0.0
+        for lo, hi, pieces in self._intervals:
+            if len(pieces) == 2:
+                (j, s1, i1), (k, s2, i2) = pieces
+                c1, c2 = cuts[j], cuts[k]
+                if c1 > 0.0 and c2 > 0.0:
+                    a, m = _two_clipped_lines(lo, hi, c1, s1, i1, c2, s2, i2)
+                elif c1 > 0.0:
+                    a, m = _two_clipped_lines(lo, hi, c1, s1, i1, 0.0, 0.0, 0.0)
+                elif c2 > 0.0:
+                    a, m = _two_clipped_lines(lo, hi, c2, s2, i2, 0.0, 0.0, 0.0)
+                else:
+                    continue
+            else:
+                (j, s1, i1), = pieces
+                if cuts[j] <= 0.0:
+                    continue
+                a, m = _two_clipped_lines(lo, hi, cuts[j], s1, i1, 0.0, 0.0, 0.0)
+            area += a
+            moment += m
+        if area <= 0.0:
+            raise ValueError(f"no rule fires for inputs ({first!r}, {second!r})")
+        return moment / area
+
+
+def _two_clipped_lines(lo, hi, c1, s1, i1, c2, s2, i2):
+    """∫μ and ∫yμ over [lo, hi] of μ(y) = max(min(c1, s1 y + i1), min(c2, s2 y + i2)).
+
+    A term that is absent is passed as the zero line with cut 0.  μ is linear between the
+    points where a line meets a cut, or the two lines meet each other; all are included.
+    """
+    points = [lo, hi]
+    candidates = []
+    if s1 != 0.0:
+        candidates.append((c1 - i1) / s1)
+        candidates.append((c2 - i1) / s1)
+    if s2 != 0.0:
+        candidates.append((c2 - i2) / s2)
+        candidates.append((c1 - i2) / s2)
+    if s1 != s2:
+        candidates.append((i2 - i1) / (s1 - s2))
+    for y in candidates:
+        if lo < y < hi:
+            points.append(y)
+    points.sort()
+    area = moment = 0.0
+    y0 = points[0]
+    f, g = s1 * y0 + i1, s2 * y0 + i2
+    f = c1 if c1 < f else f
+    g = c2 if c2 < g else g
+    m0 = f if f > g else g
+    for y1 in points[1:]:
+        f, g = s1 * y1 + i1, s2 * y1 + i2
+        f = c1 if c1 < f else f
+        g = c2 if c2 < g else g
+        m1 = f if f > g else g
+        width = y1 - y0
+        if width > 0.0:
+            area += 0.5 * width * (m0 + m1)
+            moment += width * (y0 * (2.0 * m0 + m1) + y1 * (m0 + 2.0 * m1)) / 6.0
+        y0, m0 = y1, m1
+    return area, moment
