@@ -7,6 +7,7 @@ from pathlib import Path
 import sys
 
 from .fmu_build import FMU_SOURCES, build_all
+from .fmu_docs import variable_table
 from .standalone import StandaloneRunError, parse_assignments, simulate_alone
 
 DEFAULT_BUILD_DIR = Path("build")
@@ -18,10 +19,20 @@ def _build(args) -> int:
     return 0
 
 
-def _simulate(args) -> int:
+def _describe(args) -> int:
+    print(variable_table(_built_fmu(args)))
+    return 0
+
+
+def _built_fmu(args) -> Path:
     fmu = args.build_dir / "fmus" / f"{args.model}.fmu"
     if not fmu.exists():
         raise ValueError(f"{fmu} does not exist: run 'cosim build' first")
+    return fmu
+
+
+def _simulate(args) -> int:
+    fmu = _built_fmu(args)
     result, wall_time = simulate_alone(fmu, args.stop_time, args.step,
                                        parse_assignments(args.set), args.out)
     final = result[-1]
@@ -49,6 +60,13 @@ def make_parser() -> argparse.ArgumentParser:
     build.add_argument("--build-dir", type=Path, default=DEFAULT_BUILD_DIR,
                        help="root folder of the build products")
     build.set_defaults(handler=_build)
+
+    describe = commands.add_parser("describe", formatter_class=formatter,
+                                   help="print the variable table of a built FMU (Markdown)")
+    describe.add_argument("model", choices=sorted(FMU_SOURCES), help="the FMU to describe")
+    describe.add_argument("--build-dir", type=Path, default=DEFAULT_BUILD_DIR,
+                          help="root folder of the build products")
+    describe.set_defaults(handler=_describe)
 
     simulate = commands.add_parser("simulate", formatter_class=formatter,
                                    help="simulate one built FMU alone, inputs at their start values")

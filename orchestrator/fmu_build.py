@@ -59,6 +59,10 @@ FMU_SOURCES = {
     for source in (
         FmuSource("FlexibleRobot", "flexible_robot", "flexible_robot_slave.py",
                   ("fmi_slave_support", "model_parameters", "rigid_arm"), ("numpy>=1.24",)),
+        FmuSource("Estimator", "estimator", "estimator_slave.py",
+                  ("fmi_slave_support", "model_parameters", "rigid_arm", "fuzzy_inference"),
+                  ("numpy>=1.24", "scipy>=1.10", "scikit-fuzzy>=0.5", "networkx>=2.6",
+                   "packaging>=21")),
     )
 }
 

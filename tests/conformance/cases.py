@@ -12,6 +12,7 @@ from typing import Callable
 
 import numpy as np
 
+from estimator import StateEstimator
 from flexible_robot import FlexibleRobotPlant
 from orchestrator.fmu_build import FMU_SOURCES
 
@@ -26,8 +27,9 @@ class ConformanceCase:
         Model name, a key of ``FMU_SOURCES``.
     core_reference : callable
         ``(times, inputs) -> outputs``: the core called directly on the input table of the
-        cross-check pair; ``inputs[k]`` is held over ``[times[k], times[k+1]]`` and
-        ``outputs[k]`` is the output row at ``times[k]``.
+        cross-check pair; ``inputs[k]`` applies at ``times[k]`` and is held over
+        ``[times[k], times[k+1]]``; ``outputs[k]`` is the output row at ``times[k]``, read
+        after ``inputs[k]`` is set (so it includes any direct feedthrough).
     make_inputs : callable
         ``times -> inputs``: the input table written to ``<Model>_in.csv``.
     bad_parameters : list of (name, value)
@@ -71,6 +73,30 @@ def _plant_inputs(times):
     return np.column_stack([tau1, tau2])
 
 
+def _estimator_reference(times, inputs):
+    estimator = StateEstimator()
+    rows = []
+    for k in range(len(times)):
+        z = tuple(inputs[k, :4])
+        rows.append(estimator.estimate(z))
+        if k + 1 < len(times):
+            estimator.step(z, inputs[k, 4], inputs[k, 5], times[k + 1] - times[k])
+    return np.array(rows)
+
+
+def _estimator_inputs(times):
+    """Measurements of a smooth motion with pseudo-noise, a 20σ outlier, and torques."""
+    rng = np.random.default_rng(20261212)
+    theta1 = -0.927295218 + 0.05 * np.sin(2.0 * times)
+    theta2 = 0.283794109 + 0.08 * (1.0 - np.cos(3.0 * times))
+    rates = np.column_stack([0.1 * np.cos(2.0 * times), 0.24 * np.sin(3.0 * times)])
+    noise = rng.standard_normal((len(times), 4)) * [2e-3, 2e-3, 2e-2, 2e-2]
+    z = np.column_stack([theta1, theta2, rates]) + noise
+    z[400, 2] += 0.4
+    torques = np.column_stack([30.0 * np.cos(2.0 * times), -10.0 + 5.0 * np.sin(times)])
+    return np.column_stack([z, torques])
+
+
 CASES = [
     ConformanceCase(
         model="FlexibleRobot",
@@ -83,5 +109,14 @@ CASES = [
                         ("substeps", 0), ("L1", float("nan")), ("theta1_0", float("inf")),
                         ("A", 0.0), ("beta", -1.0), ("zeta_s", -0.1), ("seed", -1)],
         seed_parameter="seed",
+    ),
+    ConformanceCase(
+        model="Estimator",
+        core_reference=_estimator_reference,
+        make_inputs=_estimator_inputs,
+        bad_parameters=[("sigma_theta", 0.0), ("sigma_omega", -2e-2), ("p0", 0.0), ("mode", 3),
+                        ("alpha_max", 0.9), ("n_scale", 1.5), ("window", 0), ("L1", 0.0),
+                        ("rho2", -1.0), ("Ja1", -1.0), ("q_model", -1e-8), ("sigma_w", -0.5),
+                        ("theta1_0", float("nan")), ("mh2", -1.0), ("alpha_max", float("inf"))],
     ),
 ]

@@ -17,6 +17,7 @@ from fmpy.validation import validate_fmu
 from lxml import etree
 
 from orchestrator.fmu_build import FMU_SOURCES, package_folder
+from orchestrator.fmu_docs import variable_table
 from tests.fmu_instance import open_instance
 
 from .cases import CASES
@@ -58,19 +59,21 @@ def test_model_description_is_valid_against_the_fmi2_schema(fmu):
 
 
 def test_every_variable_has_a_description_and_every_real_a_declared_unit(fmu):
+    """Only a covariance over the mixed-unit state may go without one, and must say so."""
     tree = _description_tree(fmu)
     declared_units = {u.get("name") for u in tree.iter("Unit")}
     for variable in tree.iter("ScalarVariable"):
-        assert variable.get("description"), variable.get("name")
+        description = variable.get("description")
+        assert description, variable.get("name")
         real = variable.find("Real")
-        if real is not None:
+        if real is not None and "mixed units" not in description:
             assert real.get("unit") in declared_units, variable.get("name")
 
 
-def test_every_variable_is_documented_in_the_fmu_readme(case, fmu):
+def test_the_fmu_readme_holds_the_current_variable_table(case, fmu):
+    """Regenerate with ``cosim describe <Model>`` when a variable changes."""
     readme = (case.folder / "README.md").read_text(encoding="utf-8")
-    for variable in fmpy.read_model_description(str(fmu)).modelVariables:
-        assert f"| `{variable.name}` | {variable.causality} |" in readme, variable.name
+    assert variable_table(fmu) in readme
 
 
 def test_every_output_is_an_initial_unknown(fmu):
@@ -100,20 +103,26 @@ def test_slave_module_names_are_unique_across_fmus():
     assert not set(stems) & set(packages)
 
 
-def _run_cross_check(fmu, case, instance_name="cross_check", start_values=None):
+def _drive(instance, case, fmu, inputs, sign=1.0):
+    """Cross-check order at each tₖ: set inputs(tₖ), read outputs(tₖ), step to tₖ₊₁."""
     input_names, output_names = input_and_output_names(case, fmu)
-    _, inputs = read_csv(case.input_csv)
+    in_vr, out_vr = instance.vr(input_names), instance.vr(output_names)
     times = inputs[:, 0]
     rows = []
+    for k in range(len(times)):
+        instance.slave.setReal(in_vr, list(sign * inputs[k, 1:]))
+        rows.append(instance.slave.getReal(out_vr))
+        if k + 1 < len(times):
+            instance.slave.doStep(times[k], times[k + 1] - times[k])
+    return np.array(rows)
+
+
+def _run_cross_check(fmu, case, instance_name="cross_check", start_values=None):
+    _, inputs = read_csv(case.input_csv)
     with open_instance(fmu, instance_name) as instance:
         instance.initialize(start_values)
-        in_vr, out_vr = instance.vr(input_names), instance.vr(output_names)
-        rows.append(instance.slave.getReal(out_vr))
-        for k in range(len(times) - 1):
-            instance.slave.setReal(in_vr, list(inputs[k, 1:]))
-            instance.slave.doStep(times[k], times[k + 1] - times[k])
-            rows.append(instance.slave.getReal(out_vr))
-    return np.column_stack([times, np.array(rows)])
+        rows = _drive(instance, case, fmu, inputs)
+    return np.column_stack([inputs[:, 0], rows])
 
 
 def test_fmu_reproduces_the_cross_check_reference(case, fmu):
@@ -162,15 +171,17 @@ def test_two_instances_in_one_process_stay_independent(case, fmu):
     with open_instance(fmu, "first") as first, open_instance(fmu, "second") as second:
         first.initialize()
         second.initialize({case.seed_parameter: 7} if case.seed_parameter else {})
-        rows = [first.get(output_names)]
-        for k in range(len(inputs) - 1):
-            h = inputs[k + 1, 0] - inputs[k, 0]
-            second.set(dict(zip(input_names, -inputs[k, 1:])))
-            first.set(dict(zip(input_names, inputs[k, 1:])))
-            second.slave.doStep(inputs[k, 0], h)
-            first.slave.doStep(inputs[k, 0], h)
-            rows.append(first.get(output_names))
-        other = second.get(output_names)
+        in_vr, out_vr = first.vr(input_names), first.vr(output_names)
+        rows = []
+        for k in range(len(inputs)):
+            second.slave.setReal(in_vr, list(-inputs[k, 1:]))
+            first.slave.setReal(in_vr, list(inputs[k, 1:]))
+            other = second.slave.getReal(out_vr)
+            rows.append(first.slave.getReal(out_vr))
+            if k + 1 < len(inputs):
+                h = inputs[k + 1, 0] - inputs[k, 0]
+                second.slave.doStep(inputs[k, 0], h)
+                first.slave.doStep(inputs[k, 0], h)
     np.testing.assert_array_equal(np.array(rows), alone[:, 1:])
     assert other != rows[-1]
 
@@ -178,26 +189,20 @@ def test_two_instances_in_one_process_stay_independent(case, fmu):
 def test_reset_then_same_parameters_equals_a_fresh_instance(case, fmu):
     start_values = {case.seed_parameter: 3} if case.seed_parameter else {}
     fresh = _run_cross_check(fmu, case, "fresh", start_values)
-    input_names, output_names = input_and_output_names(case, fmu)
     _, inputs = read_csv(case.input_csv)
     with open_instance(fmu, "reset") as instance:
         instance.initialize({case.seed_parameter: 11} if case.seed_parameter else {})
-        for k in range(50):
-            instance.set(dict(zip(input_names, inputs[k, 1:])))
-            instance.slave.doStep(inputs[k, 0], 1e-3)
+        _drive(instance, case, fmu, inputs[:50], sign=-1.0)
         instance.slave.reset()
         instance.initialize(start_values)
-        rows = [instance.get(output_names)]
-        for k in range(len(inputs) - 1):
-            instance.set(dict(zip(input_names, inputs[k, 1:])))
-            instance.slave.doStep(inputs[k, 0], inputs[k + 1, 0] - inputs[k, 0])
-            rows.append(instance.get(output_names))
-    np.testing.assert_array_equal(np.array(rows), fresh[:, 1:])
+        rows = _drive(instance, case, fmu, inputs)
+    np.testing.assert_array_equal(rows, fresh[:, 1:])
 
 
-def test_same_seed_is_bit_identical_and_another_seed_differs(case, fmu):
-    if case.seed_parameter is None:
-        pytest.skip(f"{case.model} has no random stream")
+@pytest.mark.parametrize("case", [c for c in CASES if c.seed_parameter],
+                         ids=lambda c: c.model)
+def test_same_seed_is_bit_identical_and_another_seed_differs(case, built_fmus):
+    fmu = built_fmus[case.model]
     first = _run_cross_check(fmu, case, "seed_a", {case.seed_parameter: 5})
     again = _run_cross_check(fmu, case, "seed_b", {case.seed_parameter: 5})
     other = _run_cross_check(fmu, case, "seed_c", {case.seed_parameter: 6})
@@ -205,16 +210,18 @@ def test_same_seed_is_bit_identical_and_another_seed_differs(case, fmu):
     assert not np.array_equal(first, other)
 
 
-@pytest.mark.parametrize("index", range(max(len(c.bad_parameters) for c in CASES)))
-def test_invalid_parameter_is_refused_naming_it_and_its_value(case, fmu, index):
+BAD_PARAMETERS = [(c, name, value) for c in CASES for name, value in c.bad_parameters]
+
+
+@pytest.mark.parametrize("case, name, value", BAD_PARAMETERS,
+                         ids=[f"{c.model}-{n}={v!r}" for c, n, v in BAD_PARAMETERS])
+def test_invalid_parameter_is_refused_naming_it_and_its_value(case, name, value, built_fmus):
     """Logged as an error at initialisation; outputs NaN; every step discarded.
 
     (pythonfmu cannot return fmi2Error from fmi2ExitInitializationMode without
     corrupting the interpreter, see fmi_slave_support.slave.)
     """
-    if index >= len(case.bad_parameters):
-        pytest.skip("fewer bad parameters for this FMU")
-    name, value = case.bad_parameters[index]
+    fmu = built_fmus[case.model]
     _, output_names = input_and_output_names(case, fmu)
     with open_instance(fmu, "bad_parameter") as instance:
         instance.initialize({name: value})
@@ -246,16 +253,18 @@ def test_parameter_fixed_during_initialisation_mode_clears_the_refusal(case, fmu
 @pytest.mark.parametrize("bad_value", [float("nan"), float("inf"), float("-inf")])
 def test_non_finite_input_discards_the_step_naming_input_and_time(case, fmu, bad_value):
     input_names, output_names = input_and_output_names(case, fmu)
-    for name in input_names:
+    _, inputs = read_csv(case.input_csv)
+    for position, name in enumerate(input_names):
         with open_instance(fmu, "bad_input") as instance:
             instance.initialize()
-            for k in range(3):
-                instance.slave.doStep(k * 1e-3, 1e-3)
+            _drive(instance, case, fmu, inputs[:4])
+            good = inputs[3, 1 + position]
             before = instance.get(output_names)
             instance.set({name: bad_value})
             with pytest.raises(FMICallException) as raised:
-                instance.slave.doStep(3e-3, 1e-3)
+                instance.slave.doStep(inputs[3, 0], 1e-3)
             assert raised.value.status == FMI2_STATUS_DISCARD
+            instance.set({name: good})  # the state before the step is kept
             assert instance.get(output_names) == before
         message = instance.messages(FMI2_STATUS_ERROR)
         assert f"input {name} = {bad_value!r}" in message
