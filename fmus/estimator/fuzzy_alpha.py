@@ -23,15 +23,23 @@ TABLE_I = {
     "L": ("L", "L", "L", "L"),
 }
 
-#: Universe samples. Vertices fall on samples (601 = 3·200 + 1, 2401 = 3·800 + 1), so the
-#: sampled triangles are exact; the output's fine sampling keeps skfuzzy's own centroid
-#: within 1e-7 of the exact one.
+#: Universe samples; the sets' vertices are added to them exactly, so the sampled
+#: triangles are exact.  The output's fine sampling keeps skfuzzy's own centroid within
+#: 1e-7 of the exact one.
 INPUT_SAMPLES = 601
 OUTPUT_SAMPLES = 2401
 
 
+def _peaks(low, high):
+    return [low + k * (high - low) / 3.0 for k in range(4)]
+
+
+def _universe(low, high, samples):
+    return np.union1d(np.linspace(low, high, samples), _peaks(low, high))
+
+
 def _add_levels(variable, low, high):
-    peaks = [low + k * (high - low) / 3.0 for k in range(4)]
+    peaks = _peaks(low, high)
     corners = [(peaks[0], peaks[0], peaks[1]), (peaks[0], peaks[1], peaks[2]),
                (peaks[1], peaks[2], peaks[3]), (peaks[2], peaks[3], peaks[3])]
     for level, corner in zip(LEVELS, corners):
@@ -40,9 +48,9 @@ def _add_levels(variable, low, high):
 
 def alpha_control_system(alpha_max: float) -> ctrl.ControlSystem:
     """The α system for ``alpha_max`` > 1, as a ``skfuzzy.control.ControlSystem``."""
-    mean_in = ctrl.Antecedent(np.linspace(0.0, 1.0, INPUT_SAMPLES), "mean_in")
-    pz_in = ctrl.Antecedent(np.linspace(0.0, 1.0, INPUT_SAMPLES), "pz_in")
-    alpha = ctrl.Consequent(np.linspace(1.0, alpha_max, OUTPUT_SAMPLES), "alpha",
+    mean_in = ctrl.Antecedent(_universe(0.0, 1.0, INPUT_SAMPLES), "mean_in")
+    pz_in = ctrl.Antecedent(_universe(0.0, 1.0, INPUT_SAMPLES), "pz_in")
+    alpha = ctrl.Consequent(_universe(1.0, alpha_max, OUTPUT_SAMPLES), "alpha",
                             defuzzify_method="centroid")
     for variable, (low, high) in ((mean_in, (0.0, 1.0)), (pz_in, (0.0, 1.0)),
                                   (alpha, (1.0, alpha_max))):

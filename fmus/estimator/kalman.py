@@ -236,7 +236,10 @@ class StateEstimator:
         update = self._updated(tuple(z))
         if self.settings.mode == MODE_NONE:
             return
-        x_next, phi = self.arm.rk4_step(update.estimate, tau1, tau2, h)
+        try:
+            x_next, phi = self.arm.rk4_step(update.estimate, tau1, tau2, h)
+        except (ValueError, OverflowError, ZeroDivisionError) as error:  # e.g. cos(inf)
+            raise FloatingPointError(f"the prediction failed ({error})") from None
         if not math.isfinite(sum(x_next)):  # a NaN or inf anywhere makes the sum non-finite
             raise FloatingPointError("the predicted estimate became non-finite")
         s = self.settings
