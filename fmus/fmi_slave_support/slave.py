@@ -72,6 +72,8 @@ class CoreSlave(Fmi2Slave):
         self._core = None
         self._refusal: list[str] = []
         self._outputs_stale = False
+        self._output_index: dict[int, int] = {}  # value reference -> position in the outputs
+        self._input_attributes: dict[int, tuple[str, bool]] = {}  # vr -> (name, feedthrough)
 
     # ------------------------------------------------------------ registration
     def add_parameter(self, name: str, default, description: str, unit: str | None = None):
@@ -109,8 +111,9 @@ class CoreSlave(Fmi2Slave):
         """
         setattr(self, name, start)
         setter = self._feedthrough_setter(name) if feedthrough else None
-        self.register_variable(Real(name, causality=Fmi2Causality.input, description=description,
-                                    setter=setter))
+        variable = Real(name, causality=Fmi2Causality.input, description=description, setter=setter)
+        self.register_variable(variable)
+        self._input_attributes[variable.value_reference] = (name, feedthrough)
         self._input_names.append(name)
         self._note_unit(name, unit)
 
@@ -128,10 +131,11 @@ class CoreSlave(Fmi2Slave):
         self._output_names.append(name)
         self._output_values.append(0.0)
         self._output_dependencies[name] = None if depends_on is None else tuple(depends_on)
-        self.register_variable(Real(name, causality=Fmi2Causality.output,
-                                    variability=Fmi2Variability.continuous,
-                                    initial=Fmi2Initial.calculated, description=description,
-                                    getter=self._output_getter(index)))
+        variable = Real(name, causality=Fmi2Causality.output, variability=Fmi2Variability.continuous,
+                        initial=Fmi2Initial.calculated, description=description,
+                        getter=self._output_getter(index))
+        self.register_variable(variable)
+        self._output_index[variable.value_reference] = index
         self._note_unit(name, unit)
 
     def _note_unit(self, name, unit):
@@ -153,13 +157,38 @@ class CoreSlave(Fmi2Slave):
 
     def _output_getter(self, index) -> Callable:
         def get_output():
-            if self._core is None:
-                if not self._refusal:
-                    self._prepare_core()
-            elif self._outputs_stale:
-                self._refresh_outputs()
+            self._ensure_outputs()
             return self._output_values[index]
         return get_output
+
+    def _ensure_outputs(self):
+        if self._core is None:
+            if not self._refusal:
+                self._prepare_core()
+        elif self._outputs_stale:
+            self._refresh_outputs()
+
+    # ------------------------------------------------------------ fast value access
+    def get_real(self, vrs):
+        """pythonfmu's ``get_real``, reading outputs straight from the output array."""
+        self._ensure_outputs()
+        index, values = self._output_index, self._output_values
+        try:
+            return [values[index[vr]] for vr in vrs]
+        except KeyError:  # not only outputs: pythonfmu's general path
+            return super().get_real(vrs)
+
+    def set_real(self, vrs, values):
+        """pythonfmu's ``set_real``, writing inputs straight to their attributes."""
+        attributes = self._input_attributes
+        try:
+            targets = [attributes[vr] for vr in vrs]
+        except KeyError:  # not only inputs: pythonfmu's general path
+            return super().set_real(vrs, values)
+        for (name, feedthrough), value in zip(targets, values):
+            setattr(self, name, value)
+            if feedthrough:
+                self._outputs_stale = True
 
     # ------------------------------------------------------------ model description
     def to_xml(self, model_options=dict()) -> Element:
@@ -237,8 +266,6 @@ class CoreSlave(Fmi2Slave):
                 return False
         try:
             self.core_step(current_time, step_size)
-            self._output_values[:] = self.core_outputs()
-            self._outputs_stale = False
         except ArithmeticError as error:
             self._log_error(f"step from t = {current_time:.9g} s (h = {step_size:.9g} s) "
                             f"discarded: {error}")
@@ -247,6 +274,8 @@ class CoreSlave(Fmi2Slave):
             self._log_error(f"internal error in the step from t = {current_time:.9g} s; step "
                             f"discarded:\n{traceback.format_exc()}")
             return False
+        # Computed when first read: with direct feedthrough the master sets new inputs first.
+        self._outputs_stale = True
         return True
 
     # ------------------------------------------------------------ hooks
