@@ -27,8 +27,9 @@ test: install
 test-fast: install
 	$(BIN)/python -m pytest -m "not slow"
 
-bench: build
+bench: install
 	$(BIN)/python benchmarks/plant_step.py
+	$(BIN)/python benchmarks/estimator_step.py
 
 clean:
 	rm -rf build results .pytest_cache

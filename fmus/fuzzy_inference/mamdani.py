@@ -151,7 +151,8 @@ class TwoInputMamdani:
         # _table[a][b]: index of the output term of the rule (a, b), or None.
         self._table = [[out_index[rules[(la, lb)]] if (la, lb) in rules else None
                         for lb in self._second.labels] for la in self._first.labels]
-        self._intervals = tuple(zip(self._output.breaks, self._output.breaks[1:],
+        self._intervals = tuple(_Interval(lo, hi, pieces) for lo, hi, pieces in
+                                zip(self._output.breaks, self._output.breaks[1:],
                                     self._output.pieces))
 
     def __call__(self, first: float, second: float) -> float:
@@ -168,23 +169,8 @@ class TwoInputMamdani:
                     if strength > cuts[out]:
                         cuts[out] = strength
         area = moment = 0.0
-        for lo, hi, pieces in self._intervals:
-            if len(pieces) == 2:
-                (j, s1, i1), (k, s2, i2) = pieces
-                c1, c2 = cuts[j], cuts[k]
-                if c1 > 0.0 and c2 > 0.0:
-                    a, m = _two_clipped_lines(lo, hi, c1, s1, i1, c2, s2, i2)
-                elif c1 > 0.0:
-                    a, m = _two_clipped_lines(lo, hi, c1, s1, i1, 0.0, 0.0, 0.0)
-                elif c2 > 0.0:
-                    a, m = _two_clipped_lines(lo, hi, c2, s2, i2, 0.0, 0.0, 0.0)
-                else:
-                    continue
-            else:
-                (j, s1, i1), = pieces
-                if cuts[j] <= 0.0:
-                    continue
-                a, m = _two_clipped_lines(lo, hi, cuts[j], s1, i1, 0.0, 0.0, 0.0)
+        for interval in self._intervals:
+            a, m = interval.integrals(cuts)
             area += a
             moment += m
         if area <= 0.0:
@@ -192,29 +178,103 @@ class TwoInputMamdani:
         return moment / area
 
 
-def _two_clipped_lines(lo, hi, c1, s1, i1, c2, s2, i2):
+class _Interval:
+    """One output interval [lo, hi] on which at most two terms are linear, non-zero pieces.
+
+    A missing second term is the zero line.  The constants of the breakpoint formulas
+    (reciprocal slopes, the crossing of the two lines) are computed once.
+    """
+
+    __slots__ = ("lo", "hi", "j", "k", "s1", "i1", "r1", "s2", "i2", "r2", "crossing",
+                 "partition")
+
+    def __init__(self, lo, hi, pieces):
+        (self.j, self.s1, self.i1), (self.k, self.s2, self.i2) = (
+            pieces if len(pieces) == 2 else (pieces[0], (None, 0.0, 0.0)))
+        self.lo, self.hi = lo, hi
+        # A falling term 1 → 0 and a rising one 0 → 1 across the interval: closed form.
+        width = hi - lo
+        self.partition = (self.k is not None
+                          and abs(self.s1 * width + 1.0) < 1e-12 and abs(self.s1 * lo + self.i1 - 1.0) < 1e-12
+                          and abs(self.s2 * width - 1.0) < 1e-12 and abs(self.s2 * lo + self.i2) < 1e-12)
+        self.r1 = 1.0 / self.s1 if self.s1 != 0.0 else None
+        self.r2 = 1.0 / self.s2 if self.s2 != 0.0 else None
+        self.crossing = ((self.i2 - self.i1) / (self.s1 - self.s2)
+                         if self.s1 != self.s2 else None)
+
+    def integrals(self, cuts):
+        """∫μ and ∫yμ over the interval of μ(y) = max over its terms of min(cut, line)."""
+        c1 = cuts[self.j]
+        c2 = 0.0 if self.k is None else cuts[self.k]
+        if c1 <= 0.0 and c2 <= 0.0:
+            return 0.0, 0.0
+        if self.partition:
+            lo, width = self.lo, self.hi - self.lo
+            a0, a1 = _partition_integrals(c1, c2)
+            return width * a0, width * (lo * a0 + width * a1)
+        return _two_clipped_lines(self.lo, self.hi, c1, self.s1, self.i1, self.r1,
+                                  c2, self.s2, self.i2, self.r2, self.crossing)
+
+
+def _partition_integrals(a, b):
+    """∫μ dt and ∫tμ dt over t ∈ [0, 1] of μ(t) = max(min(a, 1 − t), min(b, t)).
+
+    The falling part min(a, 1 − t) wins up to the crossing t*, the rising part min(b, t)
+    after it: t* = a if a ≤ min(b, ½); 1 − b if b < a and b ≤ ½; ½ otherwise.
+    """
+    if a <= b and a <= 0.5:
+        cross = a
+    elif b < a and b <= 0.5:
+        cross = 1.0 - b
+    else:
+        cross = 0.5
+    # ∫₀^t* min(a, 1 − t) (1, t) dt: flat at a up to s = 1 − a, then 1 − t.
+    s = 1.0 - a
+    if cross <= s:
+        area = a * cross
+        moment = 0.5 * a * cross * cross
+    else:
+        area = a * s + 0.5 * (a * a - (1.0 - cross) ** 2)
+        moment = (0.5 * a * s * s + 0.5 * (cross * cross - s * s)
+                  - (cross ** 3 - s ** 3) / 3.0)
+    # ∫_t*^1 min(b, t) (1, t) dt: rising as t up to b, then flat at b.
+    if cross >= b:
+        area += b * (1.0 - cross)
+        moment += 0.5 * b * (1.0 - cross * cross)
+    else:
+        area += 0.5 * (b * b - cross * cross) + b * (1.0 - b)
+        moment += (b ** 3 - cross ** 3) / 3.0 + 0.5 * b * (1.0 - b * b)
+    return area, moment
+
+
+def _two_clipped_lines(lo, hi, c1, s1, i1, r1, c2, s2, i2, r2, crossing):
     """∫μ and ∫yμ over [lo, hi] of μ(y) = max(min(c1, s1 y + i1), min(c2, s2 y + i2)).
 
-    A term that is absent is passed as the zero line with cut 0.  μ is linear between the
-    points where a line meets a cut, or the two lines meet each other; all are included.
+    ``r1``, ``r2`` are 1/s1, 1/s2 (None for a flat line), ``crossing`` where the lines
+    meet (None if parallel).  μ is linear between the points where a line meets a cut or
+    the lines meet each other; all of them inside (lo, hi) are included.
     """
     points = [lo, hi]
-    candidates = []
-    if s1 != 0.0:
-        candidates.append((c1 - i1) / s1)
-        candidates.append((c2 - i1) / s1)
-    if s2 != 0.0:
-        candidates.append((c2 - i2) / s2)
-        candidates.append((c1 - i2) / s2)
-    if s1 != s2:
-        candidates.append((i2 - i1) / (s1 - s2))
-    for y in candidates:
+    if r1 is not None:
+        y = (c1 - i1) * r1
         if lo < y < hi:
             points.append(y)
+        y = (c2 - i1) * r1
+        if lo < y < hi:
+            points.append(y)
+    if r2 is not None:
+        y = (c2 - i2) * r2
+        if lo < y < hi:
+            points.append(y)
+        y = (c1 - i2) * r2
+        if lo < y < hi:
+            points.append(y)
+    if crossing is not None and lo < crossing < hi:
+        points.append(crossing)
     points.sort()
     area = moment = 0.0
-    y0 = points[0]
-    f, g = s1 * y0 + i1, s2 * y0 + i2
+    y0 = lo
+    f, g = s1 * lo + i1, s2 * lo + i2
     f = c1 if c1 < f else f
     g = c2 if c2 < g else g
     m0 = f if f > g else g
