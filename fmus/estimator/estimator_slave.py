@@ -1,7 +1,5 @@
 """FMI 2.0 co-simulation slave ``Estimator``: maps MODEL.md §3's variables onto the core."""
 
-from pythonfmu.default_experiment import DefaultExperiment
-
 from fmi_slave_support import CoreSlave, ParameterError
 from estimator.kalman import FilterParameters, PriorEstimate, StateEstimator
 from rigid_arm import RigidArmParameters
@@ -32,9 +30,6 @@ class Estimator(CoreSlave):
 
     description = ("Rigid-link EKF / fuzzy-logic adaptive EKF (FLAEKF) of the joint angles and "
                    "rates from noisy measurements and the applied torques")
-    author = "flexible-robot co-simulation components"
-    version = "0.1.0"
-    default_experiment = DefaultExperiment(start_time=0.0, stop_time=42.0, step_size=1e-3)
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
@@ -44,8 +39,7 @@ class Estimator(CoreSlave):
             self.add_input(name, 0.0, description, unit, feedthrough=True)
         self.add_input("tau1", 0.0, "Torque applied at joint 1 over the coming step", "N.m")
         self.add_input("tau2", 0.0, "Torque applied at joint 2 over the coming step", "N.m")
-        for name, (unit, description) in _OUTPUTS.items():
-            self.add_output(name, description, unit, depends_on=tuple(_MEASUREMENTS))
+        self.add_outputs(_OUTPUTS, depends_on=tuple(_MEASUREMENTS))
 
     def build_core(self):
         settings, arm, prior = map(self.parameter_group, _PARAMETER_GROUPS)

@@ -27,7 +27,7 @@ import math
 import numpy as np
 
 from model_parameters import finite, non_negative, parameter, positive
-from rigid_arm import RigidArm, RigidArmParameters
+from rigid_arm import START_ANGLES, RigidArm, RigidArmParameters
 
 from . import symmetric4
 from .fuzzy_alpha import FuzzyAlpha
@@ -105,8 +105,8 @@ class PriorEstimate:
         Joint rates [rad/s].
     """
 
-    theta1_0: float = parameter(-0.927295218, "rad", "Prior estimate of theta1")
-    theta2_0: float = parameter(0.283794109, "rad", "Prior estimate of theta2")
+    theta1_0: float = parameter(START_ANGLES[0], "rad", "Prior estimate of theta1")
+    theta2_0: float = parameter(START_ANGLES[1], "rad", "Prior estimate of theta2")
     dtheta1_0: float = parameter(0.0, "rad/s", "Prior estimate of dtheta1")
     dtheta2_0: float = parameter(0.0, "rad/s", "Prior estimate of dtheta2")
 

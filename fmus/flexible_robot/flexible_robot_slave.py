@@ -1,7 +1,5 @@
 """FMI 2.0 co-simulation slave ``FlexibleRobot``: maps MODEL.md §1's variables onto the core."""
 
-from pythonfmu.default_experiment import DefaultExperiment
-
 from fmi_slave_support import CoreSlave, ParameterError
 from flexible_robot.dynamics import ArmParameters
 from flexible_robot.plant import FlexibleRobotPlant, InitialState, NoiseParameters
@@ -32,9 +30,6 @@ class FlexibleRobot(CoreSlave):
     """Planar two-link flexible arm on a stationary spacecraft (Green & Sasiadek)."""
 
     description = "Flexible two-link robot arm: one assumed clamped-free mode per link, exact Lagrangian, RK4"
-    author = "flexible-robot co-simulation components"
-    version = "0.1.0"
-    default_experiment = DefaultExperiment(start_time=0.0, stop_time=42.0, step_size=1e-3)
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
@@ -43,8 +38,7 @@ class FlexibleRobot(CoreSlave):
         self.add_parameter("substeps", 1, "RK4 steps per communication step")
         self.add_input("tau1", 0.0, "Torque applied at joint 1", "N.m")
         self.add_input("tau2", 0.0, "Torque applied at joint 2", "N.m")
-        for name, (unit, description) in _OUTPUTS.items():
-            self.add_output(name, description, unit, depends_on=())
+        self.add_outputs(_OUTPUTS, depends_on=())
 
     def build_core(self):
         arm, noise, initial_state = map(self.parameter_group, _PARAMETER_GROUPS)

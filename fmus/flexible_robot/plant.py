@@ -7,6 +7,7 @@ import numpy as np
 
 from .dynamics import ArmParameters, FlexibleArm
 from model_parameters import finite, non_negative, parameter
+from rigid_arm import START_ANGLES
 
 #: Output order of :meth:`FlexibleRobotPlant.outputs` (the FMU's output variables).
 OUTPUT_NAMES = (
@@ -69,8 +70,8 @@ class InitialState:
         Their rates [rad/s], [1/s].
     """
 
-    theta1_0: float = parameter(-0.927295218, "rad", "Initial absolute angle of link 1")
-    theta2_0: float = parameter(0.283794109, "rad",
+    theta1_0: float = parameter(START_ANGLES[0], "rad", "Initial absolute angle of link 1")
+    theta2_0: float = parameter(START_ANGLES[1], "rad",
                                 "Initial angle of link 2 relative to link 1's tip tangent")
     q1_0: float = parameter(0.0, "1", "Initial modal amplitude of link 1")
     q2_0: float = parameter(0.0, "1", "Initial modal amplitude of link 2")

@@ -28,6 +28,7 @@ from typing import Callable, Sequence
 from xml.etree.ElementTree import Element, SubElement
 
 from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real
+from pythonfmu.default_experiment import DefaultExperiment
 from pythonfmu.enums import Fmi2Initial, Fmi2Status
 
 
@@ -60,6 +61,11 @@ class CoreSlave(Fmi2Slave):
     During initialisation mode the core is rebuilt lazily whenever a parameter changed,
     so outputs read there (for a master's initial exchange) follow the parameters.
     """
+
+    author = "flexible-robot co-simulation components"
+    version = "0.1.0"
+    #: The paper's scenarios: 42 s at a 1 ms communication step.
+    default_experiment = DefaultExperiment(start_time=0.0, stop_time=42.0, step_size=1e-3)
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
@@ -137,6 +143,11 @@ class CoreSlave(Fmi2Slave):
         self.register_variable(variable)
         self._output_index[variable.value_reference] = index
         self._note_unit(name, unit)
+
+    def add_outputs(self, table: dict, depends_on: Sequence[str] | None = None):
+        """Register ``{name: (unit, description)}`` as outputs with the same dependencies."""
+        for name, (unit, description) in table.items():
+            self.add_output(name, description, unit, depends_on)
 
     def _note_unit(self, name, unit):
         if unit is not None:

@@ -17,6 +17,11 @@ import numpy as np
 from model_parameters import non_negative, parameter, positive
 
 
+#: Joint angles [rad] that put the tip at the square's start corner (6.3, −6.3) with
+#: L1 = L2 = 4.5 m, elbow-up branch: the default start of the plant and of the estimator.
+START_ANGLES = (-0.927295218, 0.283794109)
+
+
 @dataclass(frozen=True)
 class RigidArmParameters:
     """Mass geometry of the arm; defaults are those of MODEL.md §1 (SI units).
