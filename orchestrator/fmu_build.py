@@ -63,6 +63,12 @@ FMU_SOURCES = {
                   ("fmi_slave_support", "model_parameters", "rigid_arm", "fuzzy_inference"),
                   ("numpy>=1.24", "scipy>=1.10", "scikit-fuzzy>=0.5", "networkx>=2.6",
                    "packaging>=21")),
+        FmuSource("FuzzyController", "fuzzy_controller", "fuzzy_controller_slave.py",
+                  ("fmi_slave_support", "model_parameters", "rigid_arm", "fuzzy_inference"),
+                  ("numpy>=1.24", "scipy>=1.10", "scikit-fuzzy>=0.5", "networkx>=2.6",
+                   "packaging>=21")),
+        FmuSource("SquareTrajectory", "square_trajectory", "square_trajectory_slave.py",
+                  ("fmi_slave_support", "model_parameters"), ()),
     )
 }
 

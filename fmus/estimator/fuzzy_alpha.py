@@ -7,11 +7,9 @@ ends).  The rule matrix (row P_z, column Mean) is Table I.  :func:`alpha_control
 is the single source of truth; :class:`FuzzyAlpha` evaluates it per step in closed form.
 """
 
-import numpy as np
-import skfuzzy as fuzz
 from skfuzzy import control as ctrl
 
-from fuzzy_inference import TwoInputMamdani
+from fuzzy_inference import TwoInputMamdani, triangular_variable
 
 LEVELS = ("Z", "S", "M", "L")
 
@@ -23,38 +21,27 @@ TABLE_I = {
     "L": ("L", "L", "L", "L"),
 }
 
-#: Universe samples; the sets' vertices are added to them exactly, so the sampled
-#: triangles are exact.  The output's fine sampling keeps skfuzzy's own centroid within
-#: 1e-7 of the exact one.
+#: Universe samples (the sets' vertices are added exactly).  The output's fine sampling
+#: keeps skfuzzy's own centroid within 1e-7 of the exact one.
 INPUT_SAMPLES = 601
 OUTPUT_SAMPLES = 2401
 
 
-def _peaks(low, high):
-    return [low + k * (high - low) / 3.0 for k in range(4)]
-
-
-def _universe(low, high, samples):
-    return np.union1d(np.linspace(low, high, samples), _peaks(low, high))
-
-
-def _add_levels(variable, low, high):
-    peaks = _peaks(low, high)
-    corners = [(peaks[0], peaks[0], peaks[1]), (peaks[0], peaks[1], peaks[2]),
-               (peaks[1], peaks[2], peaks[3]), (peaks[2], peaks[3], peaks[3])]
-    for level, corner in zip(LEVELS, corners):
-        variable[level] = fuzz.trimf(variable.universe, list(corner))
+def _four_levels(low, high):
+    """Z, S, M, L peaking at 0, 1/3, 2/3 and 1 of [low, high], shoulders at the ends."""
+    p = [low + k * (high - low) / 3.0 for k in range(4)]
+    return dict(zip(LEVELS, [(p[0], p[0], p[1]), (p[0], p[1], p[2]), (p[1], p[2], p[3]),
+                             (p[2], p[3], p[3])]))
 
 
 def alpha_control_system(alpha_max: float) -> ctrl.ControlSystem:
     """The α system for ``alpha_max`` > 1, as a ``skfuzzy.control.ControlSystem``."""
-    mean_in = ctrl.Antecedent(_universe(0.0, 1.0, INPUT_SAMPLES), "mean_in")
-    pz_in = ctrl.Antecedent(_universe(0.0, 1.0, INPUT_SAMPLES), "pz_in")
-    alpha = ctrl.Consequent(_universe(1.0, alpha_max, OUTPUT_SAMPLES), "alpha",
-                            defuzzify_method="centroid")
-    for variable, (low, high) in ((mean_in, (0.0, 1.0)), (pz_in, (0.0, 1.0)),
-                                  (alpha, (1.0, alpha_max))):
-        _add_levels(variable, low, high)
+    mean_in = triangular_variable(ctrl.Antecedent, "mean_in", 0.0, 1.0, INPUT_SAMPLES,
+                                  _four_levels(0.0, 1.0))
+    pz_in = triangular_variable(ctrl.Antecedent, "pz_in", 0.0, 1.0, INPUT_SAMPLES,
+                                _four_levels(0.0, 1.0))
+    alpha = triangular_variable(ctrl.Consequent, "alpha", 1.0, alpha_max, OUTPUT_SAMPLES,
+                                _four_levels(1.0, alpha_max))
     rules = [ctrl.Rule(pz_in[pz_level] & mean_in[mean_level], alpha[out_level])
              for pz_level, row in TABLE_I.items()
              for mean_level, out_level in zip(LEVELS, row)]

@@ -53,7 +53,7 @@ class CoreSlave(Fmi2Slave):
         Create the numerical core from the current parameter values; raise
         :class:`ParameterError` for invalid ones.
     ``core_outputs()``
-        Return the outputs, in registration order, as a sequence of floats.
+        Return the outputs at :attr:`time`, in registration order, as a sequence of floats.
     ``core_step(current_time, step_size)``
         Advance the core with the current inputs.  A core that cannot complete the step
         raises an ``ArithmeticError`` (or a subclass of its own) and keeps its state.
@@ -76,6 +76,8 @@ class CoreSlave(Fmi2Slave):
         self._parameter_names: set[str] = set()
         self._input_names: list[str] = []
         self._core = None
+        #: The communication point the outputs belong to [s].
+        self.time = 0.0
         self._refusal: list[str] = []
         self._outputs_stale = False
         self._output_index: dict[int, int] = {}  # value reference -> position in the outputs
@@ -260,6 +262,10 @@ class CoreSlave(Fmi2Slave):
             self._log_error(f"internal error computing the outputs:\n{traceback.format_exc()}")
             self._output_values[:] = [math.nan] * len(self._output_values)
 
+    def setup_experiment(self, start_time: float, stop_time=None, tolerance=None):
+        self.time = start_time
+        self._outputs_stale = True
+
     def exit_initialization_mode(self):
         if self._core is None and not self._refusal:
             self._prepare_core()
@@ -286,6 +292,7 @@ class CoreSlave(Fmi2Slave):
                             f"discarded:\n{traceback.format_exc()}")
             return False
         # Computed when first read: with direct feedthrough the master sets new inputs first.
+        self.time = current_time + step_size
         self._outputs_stale = True
         return True
 

@@ -6,6 +6,7 @@ evaluates min/max/centroid inference in closed form, about a thousand times fast
 ``ControlSystemSimulation`` step.
 """
 
+from .definitions import triangular_variable
 from .mamdani import PiecewiseLinear, TwoInputMamdani
 
-__all__ = ["PiecewiseLinear", "TwoInputMamdani"]
+__all__ = ["PiecewiseLinear", "TwoInputMamdani", "triangular_variable"]

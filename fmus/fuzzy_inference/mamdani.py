@@ -17,6 +17,7 @@ from __future__ import annotations
 
 from bisect import bisect_right
 from dataclasses import dataclass
+import math
 
 import numpy as np
 from skfuzzy.control.antecedent_consequent import accumulation_max
@@ -156,7 +157,9 @@ class TwoInputMamdani:
                                     self._output.pieces))
 
     def __call__(self, first: float, second: float) -> float:
-        """Crisp output for crisp inputs (each clipped to its universe)."""
+        """Crisp output for crisp inputs (each clipped to its universe); NaN for a NaN input."""
+        if first != first or second != second:
+            return math.nan
         cuts = [0.0] * len(self._output.labels)
         table = self._table
         second_memberships = self._second.memberships(second)

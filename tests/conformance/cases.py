@@ -14,6 +14,8 @@ import numpy as np
 
 from estimator import StateEstimator
 from flexible_robot import FlexibleRobotPlant
+from fuzzy_controller import ControllerParameters, FuzzyController
+from square_trajectory import SquarePath
 from orchestrator.fmu_build import FMU_SOURCES
 
 
@@ -34,6 +36,11 @@ class ConformanceCase:
         ``times -> inputs``: the input table written to ``<Model>_in.csv``.
     bad_parameters : list of (name, value)
         Each one must be refused at initialisation.
+    start_values : dict
+        Parameters of the cross-check run (the core reference uses the same).
+    variant : dict
+        Start values that change the outputs: the second instance of the isolation test,
+        the run before the reset of the reset test.
     seed_parameter : str or None
         An Integer parameter that selects an independent random stream.
     """
@@ -42,6 +49,8 @@ class ConformanceCase:
     core_reference: Callable
     make_inputs: Callable
     bad_parameters: list = field(default_factory=list)
+    start_values: dict = field(default_factory=dict)
+    variant: dict = field(default_factory=dict)
     seed_parameter: str | None = None
 
     @property
@@ -97,6 +106,34 @@ def _estimator_inputs(times):
     return np.column_stack([z, torques])
 
 
+CONTROLLER_START = {"fls": True, "lqg": True}
+
+
+def _controller_reference(times, inputs):
+    controller = FuzzyController(params=ControllerParameters(**CONTROLLER_START))
+    rows = []
+    for k in range(len(times)):
+        rows.append(controller.outputs(inputs[k]))
+        if k + 1 < len(times):
+            controller.step(inputs[k], times[k + 1] - times[k])
+    return np.array(rows)
+
+
+def _controller_inputs(times):
+    """The square's reference, estimates near it, and deflections sweeping the FLS universe."""
+    path = SquarePath()
+    reference = np.array([path.at(t + 9.6)[:4] for t in times])  # around the first corner
+    angles = np.column_stack([-0.93 + 0.02 * np.sin(5 * times), 0.28 + 0.03 * np.cos(4 * times)])
+    rates = np.column_stack([0.1 * np.cos(5 * times), -0.12 * np.sin(4 * times)])
+    deflections = np.column_stack([1.1 * np.sin(7 * times), 0.9 * np.sin(11 * times + 1.0)])
+    return np.column_stack([reference, angles, rates, deflections])
+
+
+def _trajectory_reference(times, inputs):
+    path = SquarePath()
+    return np.array([path.at(t) for t in times])
+
+
 CASES = [
     ConformanceCase(
         model="FlexibleRobot",
@@ -108,6 +145,7 @@ CASES = [
                         ("sigma_theta", -1e-3), ("sigma_omega", -0.1), ("sigma_delta", -1.0),
                         ("substeps", 0), ("L1", float("nan")), ("theta1_0", float("inf")),
                         ("A", 0.0), ("beta", -1.0), ("zeta_s", -0.1), ("seed", -1)],
+        variant={"seed": 7},
         seed_parameter="seed",
     ),
     ConformanceCase(
@@ -118,5 +156,25 @@ CASES = [
                         ("alpha_max", 0.9), ("n_scale", 1.5), ("window", 0), ("L1", 0.0),
                         ("rho2", -1.0), ("Ja1", -1.0), ("q_model", -1e-8), ("sigma_w", -0.5),
                         ("theta1_0", float("nan")), ("mh2", -1.0), ("alpha_max", float("inf"))],
+        variant={"p0": 1e-3, "mode": 1},
+    ),
+    ConformanceCase(
+        model="FuzzyController",
+        core_reference=_controller_reference,
+        make_inputs=_controller_inputs,
+        bad_parameters=[("Kp", -1.0), ("Kd", -1.0), ("Ks", -15.0), ("Kn", float("nan")),
+                        ("law", 2), ("elbow", 0), ("q_theta", 0.0), ("q_omega", -1.0),
+                        ("r_tau", 0.0), ("pid_omega", 0.0), ("pid_zeta", -0.7),
+                        ("theta2_0", float("inf")), ("L1", 0.0), ("rho1", -0.3)],
+        start_values=CONTROLLER_START,
+        variant={"Kp": 300.0, "law": 1},
+    ),
+    ConformanceCase(
+        model="SquareTrajectory",
+        core_reference=_trajectory_reference,
+        make_inputs=lambda times: np.empty((len(times), 0)),
+        bad_parameters=[("side", 0.0), ("side", -12.6), ("T_side", 0.0), ("cx", float("nan")),
+                        ("t_start", float("inf"))],
+        variant={"side": 5.0, "T_side": 3.0},
     ),
 ]

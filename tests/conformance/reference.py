@@ -14,7 +14,8 @@ from orchestrator.fmu_build import FMU_SOURCES
 from .cases import CASES, ConformanceCase
 from tests.fmu_instance import description_and_folder
 
-#: Cross-check run: 0.8 s at the scenarios' 1 ms communication step.
+#: Cross-check run: 0.8 s at the scenarios' 1 ms communication step (the square's case runs
+#: its reference over a corner by an offset of its own).
 STEP = 1e-3
 STEPS = 800
 

@@ -92,7 +92,8 @@ def test_bundled_shared_packages_are_identical_to_the_source(case, fmu):
                 bundled = archive.read(f"resources/{package}/{module.name}")
                 assert bundled == module.read_bytes(), f"{package}/{module.name}"
         assert archive.read("resources/slavemodule.txt").decode() == Path(source.script).stem
-        assert b"numpy" in archive.read("resources/requirements.txt")
+        requirements = archive.read("resources/requirements.txt").decode().split()
+        assert requirements == list(source.requirements)
 
 
 def test_slave_module_names_are_unique_across_fmus():
@@ -110,7 +111,8 @@ def _drive(instance, case, fmu, inputs, sign=1.0):
     times = inputs[:, 0]
     rows = []
     for k in range(len(times)):
-        instance.slave.setReal(in_vr, list(sign * inputs[k, 1:]))
+        if in_vr:
+            instance.slave.setReal(in_vr, list(sign * inputs[k, 1:]))
         rows.append(instance.slave.getReal(out_vr))
         if k + 1 < len(times):
             instance.slave.doStep(times[k], times[k + 1] - times[k])
@@ -120,7 +122,7 @@ def _drive(instance, case, fmu, inputs, sign=1.0):
 def _run_cross_check(fmu, case, instance_name="cross_check", start_values=None):
     _, inputs = read_csv(case.input_csv)
     with open_instance(fmu, instance_name) as instance:
-        instance.initialize(start_values)
+        instance.initialize({**case.start_values, **(start_values or {})})
         rows = _drive(instance, case, fmu, inputs)
     return np.column_stack([inputs[:, 0], rows])
 
@@ -142,15 +144,14 @@ def test_reference_file_matches_the_core_called_directly(case):
 
 def test_full_life_cycle_through_fmu2slave(case, fmu):
     _, output_names = input_and_output_names(case, fmu)
+    _, inputs = read_csv(case.input_csv)
     with open_instance(fmu, "life_cycle") as instance:
         instance.slave.setupExperiment(startTime=0.0, stopTime=1.0)
         instance.slave.enterInitializationMode()
         initial = instance.get(output_names)
         instance.slave.exitInitializationMode()
         assert instance.get(output_names) == initial
-        for k in range(100):
-            instance.slave.doStep(k * 1e-3, 1e-3)
-        values = instance.get(output_names)
+        values = _drive(instance, case, fmu, inputs[:101])[-1].tolist()
         assert all(math.isfinite(v) for v in values)
         assert values != initial
     assert not [m for status, _, m in instance.log if status >= FMI2_STATUS_DISCARD]
@@ -169,13 +170,14 @@ def test_two_instances_in_one_process_stay_independent(case, fmu):
     input_names, output_names = input_and_output_names(case, fmu)
     _, inputs = read_csv(case.input_csv)
     with open_instance(fmu, "first") as first, open_instance(fmu, "second") as second:
-        first.initialize()
-        second.initialize({case.seed_parameter: 7} if case.seed_parameter else {})
+        first.initialize(case.start_values)
+        second.initialize({**case.start_values, **case.variant})
         in_vr, out_vr = first.vr(input_names), first.vr(output_names)
         rows = []
         for k in range(len(inputs)):
-            second.slave.setReal(in_vr, list(-inputs[k, 1:]))
-            first.slave.setReal(in_vr, list(inputs[k, 1:]))
+            if in_vr:
+                second.slave.setReal(in_vr, list(-inputs[k, 1:]))
+                first.slave.setReal(in_vr, list(inputs[k, 1:]))
             other = second.slave.getReal(out_vr)
             rows.append(first.slave.getReal(out_vr))
             if k + 1 < len(inputs):
@@ -187,14 +189,13 @@ def test_two_instances_in_one_process_stay_independent(case, fmu):
 
 
 def test_reset_then_same_parameters_equals_a_fresh_instance(case, fmu):
-    start_values = {case.seed_parameter: 3} if case.seed_parameter else {}
-    fresh = _run_cross_check(fmu, case, "fresh", start_values)
+    fresh = _run_cross_check(fmu, case, "fresh")
     _, inputs = read_csv(case.input_csv)
     with open_instance(fmu, "reset") as instance:
-        instance.initialize({case.seed_parameter: 11} if case.seed_parameter else {})
+        instance.initialize({**case.start_values, **case.variant})
         _drive(instance, case, fmu, inputs[:50], sign=-1.0)
         instance.slave.reset()
-        instance.initialize(start_values)
+        instance.initialize(case.start_values)
         rows = _drive(instance, case, fmu, inputs)
     np.testing.assert_array_equal(rows, fresh[:, 1:])
 
