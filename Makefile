@@ -30,6 +30,7 @@ test-fast: install
 bench: install
 	$(BIN)/python benchmarks/plant_step.py
 	$(BIN)/python benchmarks/estimator_step.py
+	$(BIN)/python benchmarks/controller_step.py
 
 clean:
 	rm -rf build results .pytest_cache

@@ -2,7 +2,7 @@
 
 Through fmpy: set the four measurements and two torques, get the ten outputs in one
 ``getReal`` (the measurement update, by direct feedthrough), ``doStep`` (the prediction).
-The measurements change every step, so every update is computed.  Core alone:
+A measurement changes every step, as in a run.  Core alone:
 ``StateEstimator.estimate`` plus ``step``.  Target: ≤ 50 µs through fmpy.
 
     python benchmarks/estimator_step.py [--steps N] [--repeats R] [--mode 2]
@@ -28,7 +28,7 @@ def main():
     z = (-0.9263, 0.2841, 0.013, -0.021)
     inputs = dict(zip(MEASUREMENTS, z)) | {"tau1": 3.0, "tau2": -1.0}
     fmu = time_fmu_step("Estimator", inputs, OUTPUT_NAMES, args.steps, args.repeats,
-                        start_values={"mode": args.mode})
+                        start_values={"mode": args.mode}, varying="theta1_meas")
     estimator = StateEstimator(settings=FilterParameters(mode=args.mode))
     clock = [0]
 

@@ -32,13 +32,14 @@ def per_step_us(run, steps: int, repeats: int):
 
 
 def time_fmu_step(model: str, inputs: dict, outputs, steps: int, repeats: int,
-                  start_values: dict | None = None, fmu: Path | None = None):
-    """µs per step of ``setReal(inputs)``, ``doStep``, ``getReal(outputs)`` through fmpy.
+                  start_values: dict | None = None, varying: str | None = None):
+    """µs per step of ``setReal(inputs)``, ``getReal(outputs)``, ``doStep`` through fmpy.
 
-    The FMU is built afresh into a temporary folder unless ``fmu`` is given.
+    The FMU is built afresh into a temporary folder.  The input named ``varying`` changes a
+    little at every step, so that no FMU can serve its outputs from a cache.
     """
     with tempfile.TemporaryDirectory() as folder:
-        fmu = fmu or build_fmu(FMU_SOURCES[model], Path(folder))
+        fmu = build_fmu(FMU_SOURCES[model], Path(folder))
         description = fmpy.read_model_description(str(fmu))
         vr = {v.name: v.valueReference for v in description.modelVariables}
         slave = FMU2Slave(guid=description.guid, unzipDirectory=fmpy.extract(str(fmu)),
@@ -48,17 +49,22 @@ def time_fmu_step(model: str, inputs: dict, outputs, steps: int, repeats: int,
             slave.setupExperiment(startTime=0.0)
             slave.enterInitializationMode()
             for name, value in (start_values or {}).items():
-                setter = slave.setInteger if isinstance(value, int) else slave.setReal
+                setter = (slave.setBoolean if isinstance(value, bool) else
+                          slave.setInteger if isinstance(value, int) else slave.setReal)
                 setter([vr[name]], [value])
             slave.exitInitializationMode()
             in_vr, values = [vr[n] for n in inputs], list(inputs.values())
             out_vr = [vr[n] for n in outputs]
+            position = list(inputs).index(varying) if varying else None
+            base = values[position] if varying else 0.0
             clock = [0]
 
             def convenience(n):
                 set_real, do_step, get_real = slave.setReal, slave.doStep, slave.getReal
                 k = clock[0]
                 for _ in range(n):
+                    if position is not None:
+                        values[position] = base + 1e-6 * (k % 7)
                     set_real(in_vr, values)
                     get_real(out_vr)
                     do_step(k * STEP, STEP)
@@ -73,6 +79,8 @@ def time_fmu_step(model: str, inputs: dict, outputs, steps: int, repeats: int,
                 set_real, get_real, do_step = slave.fmi2SetReal, slave.fmi2GetReal, slave.fmi2DoStep
                 k = clock[0]
                 for _ in range(n):
+                    if position is not None:
+                        c_values[position] = base + 1e-6 * (k % 7)
                     set_real(component, c_in, n_in, c_values)
                     get_real(component, c_out, n_out, c_results)
                     do_step(component, k * STEP, STEP, fmi2True)

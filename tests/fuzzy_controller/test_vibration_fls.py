@@ -1,0 +1,53 @@
+"""The vibration FLS: Table II's shape and agreement with scikit-fuzzy."""
+
+import numpy as np
+import pytest
+from skfuzzy import control as ctrl
+
+from fuzzy_controller import TABLE_II, VibrationFLS, vibration_control_system
+
+
+@pytest.fixture(scope="module")
+def fls():
+    return VibrationFLS()
+
+
+def test_lambda_at_zero_deflection_is_one_sixth(fls):
+    assert fls(0.0, 0.0) == pytest.approx(1.0 / 6.0, rel=1e-14)
+
+
+def test_lambda_is_symmetric_in_signs_and_in_swapping(fls):
+    for d1, d2 in np.random.default_rng(2).uniform(-6.0, 6.0, (200, 2)):
+        value = fls(d1, d2)
+        for other in (fls(-d1, d2), fls(d1, -d2), fls(-d1, -d2), fls(d2, d1)):
+            assert other == pytest.approx(value, abs=1e-13)
+
+
+def test_lambda_never_decreases_with_deflection_along_the_axes(fls):
+    grid = np.linspace(0.0, 5.0, 501)
+    for values in ([fls(d, 0.0) for d in grid], [fls(0.0, d) for d in grid]):
+        assert np.all(np.diff(values) >= -1e-14)
+    assert fls(5.0, 5.0) == pytest.approx(1.0 - 1.0 / 6.0)  # PMAX alone: its centroid
+
+
+def test_fast_lambda_agrees_with_skfuzzy_control(fls):
+    simulation = ctrl.ControlSystemSimulation(vibration_control_system())
+    points = [*np.random.default_rng(4).uniform(-5.0, 5.0, (250, 2)),
+              *[(a, b) for a in (-5, -2.5, 0, 2.5, 5) for b in (-5, -2.5, 0, 2.5, 5)]]
+    for d1, d2 in points:
+        simulation.input["delta1"], simulation.input["delta2"] = d1, d2
+        simulation.compute()
+        assert fls(d1, d2) == pytest.approx(simulation.output["lambda"], abs=1e-6)
+
+
+def test_inputs_beyond_the_universe_are_clipped(fls):
+    assert fls(40.0, -9.0) == fls(5.0, -5.0)
+
+
+def test_rule_table_is_table_two():
+    rules = {}
+    for rule in vibration_control_system().rules:
+        terms = {t.parent.label: t.label for t in (rule.antecedent.term1, rule.antecedent.term2)}
+        rules[(terms["delta1"], terms["delta2"])] = rule.consequent[0].term.label
+    assert rules == TABLE_II
+    assert sum(v == "PMAX" for v in rules.values()) == 4 and rules[("ZERO", "ZERO")] == "ZERO"
