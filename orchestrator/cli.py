@@ -7,15 +7,22 @@ from pathlib import Path
 import sys
 
 from .fmu_build import FMU_SOURCES, build_all
+from .errors import CosimError
 from .fmu_docs import variable_table
+from .report import write_summary
+from .scenario import list_scenarios, run_scenario
+from .ssp_package import pack_ssp
 from .standalone import StandaloneRunError, parse_assignments, simulate_alone
 
 DEFAULT_BUILD_DIR = Path("build")
+SSP_NAME = "FlexibleRobot.ssp"
 
 
 def _build(args) -> int:
     for path in build_all(args.build_dir / "fmus", args.models or None):
         print(f"built {path}")
+    if not args.models:
+        print(f"packed {pack_ssp(args.build_dir / 'fmus', args.build_dir / 'ssp' / SSP_NAME)}")
     return 0
 
 
@@ -29,6 +36,42 @@ def _built_fmu(args) -> Path:
     if not fmu.exists():
         raise ValueError(f"{fmu} does not exist: run 'cosim build' first")
     return fmu
+
+
+def _package(args) -> Path:
+    package = args.ssp or args.build_dir / "ssp" / SSP_NAME
+    if not package.exists():
+        raise ValueError(f"{package} does not exist: run 'cosim build' first")
+    return package
+
+
+def _list(args) -> int:
+    for scenario in list_scenarios(_package(args)):
+        print(f"{scenario.id:16} {scenario.description}")
+    return 0
+
+
+def _run(args) -> int:
+    package = _package(args)
+    known = [s.id for s in list_scenarios(package)]
+    ids = known if args.scenario == "all" else [args.scenario]
+    overrides = parse_assignments(args.set)
+    results = []
+    for scenario_id in ids:
+        result = run_scenario(package, scenario_id, args.out, args.stop_time, args.step,
+                              args.algorithm, overrides, args.csv_every)
+        results.append(result)
+        m = result.metrics
+        print(f"{scenario_id:16} {m['status']:10} RMS e = {m['rms_tracking_error']:.4f} m, "
+              f"max e = {m['max_tracking_error']:.4f} m, {m['wall_time']:.1f} s wall "
+              f"(real-time factor {m['real_time_factor']:.1f}) -> {result.folder}")
+        if result.error is not None:
+            print(f"cosim: {scenario_id}: {result.error}", file=sys.stderr)
+    if args.scenario == "all":
+        summary = write_summary(results, args.out)
+        print(f"\nsummary written to {summary}\n")
+        print(summary.read_text(encoding="utf-8").split("![")[0])
+    return 1 if any(r.error is not None for r in results) else 0
 
 
 def _simulate(args) -> int:
@@ -54,7 +97,8 @@ def make_parser() -> argparse.ArgumentParser:
     commands = parser.add_subparsers(dest="command", required=True)
 
     build = commands.add_parser("build", formatter_class=formatter,
-                                help="build the FMUs into BUILD_DIR/fmus/<Model>.fmu")
+                                help="build the FMUs into BUILD_DIR/fmus/<Model>.fmu and, when "
+                                     "all are built, the SSP into BUILD_DIR/ssp/FlexibleRobot.ssp")
     build.add_argument("models", nargs="*", metavar="MODEL",
                        help=f"FMUs to build (default: all of {', '.join(FMU_SOURCES)})")
     build.add_argument("--build-dir", type=Path, default=DEFAULT_BUILD_DIR,
@@ -67,6 +111,35 @@ def make_parser() -> argparse.ArgumentParser:
     describe.add_argument("--build-dir", type=Path, default=DEFAULT_BUILD_DIR,
                           help="root folder of the build products")
     describe.set_defaults(handler=_describe)
+
+    def add_package_option(command):
+        command.add_argument("--ssp", type=Path, default=None,
+                             help="the SSP package (default: BUILD_DIR/ssp/FlexibleRobot.ssp)")
+        command.add_argument("--build-dir", type=Path, default=DEFAULT_BUILD_DIR,
+                             help="root folder of the build products")
+
+    listing = commands.add_parser("list", formatter_class=formatter,
+                                  help="list the scenarios of the SSP package")
+    add_package_option(listing)
+    listing.set_defaults(handler=_list)
+
+    run = commands.add_parser("run", formatter_class=formatter,
+                              help="run a scenario (or all) through the four FMUs")
+    run.add_argument("scenario", help="a scenario id (see 'cosim list') or 'all'")
+    run.add_argument("--stop-time", type=float, default=None,
+                     help="stop time [s] (default: the SSD's default experiment, 42 s)")
+    run.add_argument("--step", type=float, default=None,
+                     help="communication step [s] (default: the SSD's, 1 ms)")
+    run.add_argument("--algorithm", choices=["gauss-seidel", "jacobi"], default="gauss-seidel",
+                     help="exchange ordering")
+    run.add_argument("--set", action="append", default=[], metavar="INSTANCE.PARAMETER=VALUE",
+                     help="override a parameter after the scenario's (repeatable)")
+    run.add_argument("--out", type=Path, default=Path("results"),
+                     help="results folder; a run writes OUT/<scenario>/")
+    run.add_argument("--csv-every", type=int, default=10,
+                     help="write every N-th communication point to results.csv (metrics use all)")
+    add_package_option(run)
+    run.set_defaults(handler=_run)
 
     simulate = commands.add_parser("simulate", formatter_class=formatter,
                                    help="simulate one built FMU alone, inputs at their start values")
@@ -90,6 +163,6 @@ def main(argv=None) -> int:
     except ValueError as error:
         print(f"cosim: error: {error}", file=sys.stderr)
         return 2
-    except StandaloneRunError as error:
+    except (StandaloneRunError, CosimError) as error:
         print(f"cosim: {error}", file=sys.stderr)
         return 1

@@ -1,0 +1,123 @@
+"""The execution: initialise the whole system, then step it at a fixed communication step.
+
+Time is ``t0 + k·h`` from an integer step counter.  Every slave is terminated and freed
+however the run ends, and the observers are told how it ended.
+"""
+
+from __future__ import annotations
+
+from .algorithm import ALGORITHMS, Wiring, initial_exchange
+from .errors import ConfigurationError
+
+COMPLETED, INTERRUPTED, FAILED = "completed", "interrupted", "failed"
+
+
+def step_count(start_time: float, stop_time: float, step: float) -> int:
+    """Number of steps of ``step`` from ``start_time`` to ``stop_time``.
+
+    Raises
+    ------
+    ConfigurationError
+        If the step is not positive or does not divide the interval.
+    """
+    if not step > 0.0:
+        raise ConfigurationError(f"step = {step!r} must be > 0")
+    if not stop_time > start_time:
+        raise ConfigurationError(f"stop time {stop_time!r} must be after the start time "
+                                 f"{start_time!r}")
+    steps = round((stop_time - start_time) / step)
+    if abs(steps * step - (stop_time - start_time)) > 1e-9 * max(1.0, abs(stop_time)):
+        raise ConfigurationError(f"step = {step!r} does not divide [{start_time!r}, "
+                                 f"{stop_time!r}] into whole steps")
+    return steps
+
+
+class Execution:
+    """Drives slaves from initialisation to the stop time.
+
+    Parameters
+    ----------
+    slaves : list of FmuSlave (or compatible)
+        In the system's order.
+    connections : list of Connection
+    start_time, stop_time, step : float
+        [s]; ``step`` must divide the interval.
+    algorithm : str
+        ``"gauss-seidel"`` or ``"jacobi"``.
+    observers : list
+        See :mod:`orchestrator.observers`.
+    """
+
+    def __init__(self, slaves, connections, start_time, stop_time, step,
+                 algorithm="gauss-seidel", observers=()):
+        if algorithm not in ALGORITHMS:
+            raise ConfigurationError(f"algorithm {algorithm!r}: choose one of "
+                                     f"{', '.join(ALGORITHMS)}")
+        self.slaves = list(slaves)
+        self.wiring = Wiring(self.slaves, connections)
+        self.algorithm = ALGORITHMS[algorithm](self.wiring)
+        self.start_time, self.stop_time, self.step = start_time, stop_time, step
+        self.steps = step_count(start_time, stop_time, step)
+        self.observers = list(observers)
+        self.columns = [f"{s.name}.{o}" for s in self.slaves for o in s.output_names]
+        self.status = None
+        self.time = start_time
+
+    def initialize(self, parameters: dict):
+        """Instantiate, apply ``{instance: {parameter: value}}``, exchange until settled, exit.
+
+        Raises
+        ------
+        ConfigurationError
+            For parameters of an instance that does not exist.
+        """
+        unknown = sorted(set(parameters) - {s.name for s in self.slaves})
+        if unknown:
+            raise ConfigurationError(f"no component named {', '.join(map(repr, unknown))}; "
+                                     f"components: {', '.join(s.name for s in self.slaves)}")
+        for slave in self.slaves:
+            slave.instantiate()
+            slave.setup(self.start_time, self.stop_time)
+            slave.set_parameters(parameters.get(slave.name, {}))
+        for slave in self.slaves:
+            slave.enter_initialization()
+        initial_exchange(self.wiring)
+        for slave in self.slaves:
+            slave.exit_initialization()
+
+    def run(self, parameters: dict | None = None):
+        """Initialise and run to the stop time; always closes the slaves and the observers.
+
+        Raises
+        ------
+        FmuCallError, ConfigurationError, AlgebraicLoopError
+            After clean-up, with :attr:`status` and :attr:`time` telling where it stopped.
+        """
+        self.status = FAILED
+        started = False
+        try:
+            self.initialize(parameters or {})
+            for observer in self.observers:
+                observer.started(self.columns, self.steps)
+            started = True
+            exchange, slaves, observers = self.algorithm.exchange, self.slaves, self.observers
+            t0, h = self.start_time, self.step
+            for k in range(self.steps + 1):
+                self.time = t0 + k * h
+                values = exchange()
+                for observer in observers:
+                    observer.step_complete(k, self.time, values)
+                if k == self.steps:
+                    break
+                for slave in slaves:
+                    slave.do_step(self.time, h)
+            self.status = COMPLETED
+        except KeyboardInterrupt:
+            self.status = INTERRUPTED
+            raise
+        finally:
+            if started:
+                for observer in self.observers:
+                    observer.finished(self.status)
+            for slave in self.slaves:
+                slave.close()

@@ -1,0 +1,221 @@
+"""An FMU instance as the master drives it, on ``fmpy.fmi2.FMU2Slave``.
+
+Value references are resolved once and the input and output values live in preallocated
+ctypes arrays: one ``fmi2SetReal`` for all inputs and one ``fmi2GetReal`` for all outputs
+per communication step.  pythonfmu FMUs send their log only when logging is on, so the
+instance is created with logging on and the messages of status Warning and above are kept.
+"""
+
+from __future__ import annotations
+
+import difflib
+from pathlib import Path
+
+import fmpy
+from fmpy.fmi1 import FMICallException
+from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
+                       fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, fmi2Real, fmi2True,
+                       fmi2ValueReference, calloc, free)
+
+from .errors import ConfigurationError, FmuDiscard, FmuFailure
+
+FMI2_WARNING, FMI2_DISCARD, FMI2_ERROR, FMI2_FATAL = 1, 2, 3, 4
+
+
+class FmuSlave:
+    """One FMU instance: parameters, initialisation, batched inputs/outputs, steps.
+
+    Parameters
+    ----------
+    name : str
+        Instance name (the SSD component name).
+    fmu : Path
+        The FMU file (extracted once per path into a temporary folder by fmpy).
+    """
+
+    def __init__(self, name: str, fmu: Path):
+        self.name = name
+        self.description = fmpy.read_model_description(str(fmu))
+        self._folder = fmpy.extract(str(fmu))
+        self.variables = {v.name: v for v in self.description.modelVariables}
+        self.input_names = [v.name for v in self.description.modelVariables if v.causality == "input"]
+        self.output_names = [v.name for v in self.description.modelVariables
+                             if v.causality == "output" and v.type == "Real"]
+        self.output_dependencies = {}
+        for unknown in self.description.outputs:
+            deps = unknown.dependencies
+            self.output_dependencies[unknown.variable.name] = (
+                None if deps is None else frozenset(d.name for d in deps))
+        self.log: list[tuple[int, str]] = []  # (status, message), status Warning and above
+        self._fatal = False
+        self._instantiated = False
+        self._initialization_log = 0
+        self.time = 0.0
+        self._slave = FMU2Slave(guid=self.description.guid, unzipDirectory=self._folder,
+                                modelIdentifier=self.description.coSimulation.modelIdentifier,
+                                instanceName=name)
+        self._input_vr = (fmi2ValueReference * len(self.input_names))(
+            *[self.variables[n].valueReference for n in self.input_names])
+        self.inputs = (fmi2Real * len(self.input_names))()
+        self._output_vr = (fmi2ValueReference * len(self.output_names))(
+            *[self.variables[n].valueReference for n in self.output_names])
+        self.outputs = (fmi2Real * len(self.output_names))()
+        self._input_groups = {}
+
+    # ------------------------------------------------------------------ life cycle
+    def instantiate(self):
+        """Load the FMU and create the instance (logging on)."""
+        def logger(environment, instance, status, category, message):
+            if status >= FMI2_WARNING:
+                self.log.append((status, message.decode("utf-8", "replace")))
+            if status >= FMI2_FATAL:
+                self._fatal = True
+
+        self._callbacks = fmi2CallbackFunctions()
+        self._callbacks.logger = fmi2CallbackLoggerTYPE(logger)
+        self._callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+        self._callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+        self._call("fmi2Instantiate", lambda: self._slave.instantiate(
+            callbacks=self._callbacks, loggingOn=True))
+        self._instantiated = True
+        self._set_real, self._get_real = self._slave.fmi2SetReal, self._slave.fmi2GetReal
+        self._do_step, self._component = self._slave.fmi2DoStep, self._slave.component
+
+    def setup(self, start_time: float, stop_time: float | None = None):
+        self.time = start_time
+        self._call("fmi2SetupExperiment",
+                   lambda: self._slave.setupExperiment(startTime=start_time, stopTime=stop_time))
+
+    def enter_initialization(self):
+        self._initialization_log = len(self.log)
+        self._call("fmi2EnterInitializationMode", self._slave.enterInitializationMode)
+
+    @property
+    def messages(self) -> list[str]:
+        """The texts of :attr:`log`."""
+        return [text for _, text in self.log]
+
+    def exit_initialization(self):
+        """Leave initialisation.
+
+        An FMU that logged errors during initialisation (our FMUs refuse invalid parameters so,
+        since pythonfmu cannot return fmi2Error safely) fails it although its calls returned OK.
+        """
+        self._call("fmi2ExitInitializationMode", self._slave.exitInitializationMode)
+        errors = [text for status, text in self.log[self._initialization_log:]
+                  if status >= FMI2_ERROR]
+        if errors:
+            raise FmuFailure(self.name, "fmi2ExitInitializationMode (errors logged)", self.time,
+                             FMI2_ERROR, errors)
+
+    def close(self):
+        """Terminate (unless the instance failed fatally) and free; never raises."""
+        if not self._instantiated:
+            return
+        if not self._fatal:
+            try:
+                self._slave.terminate()
+            except FMICallException:
+                pass
+        self._slave.freeInstance()
+        self._instantiated = False
+
+    # ------------------------------------------------------------------ values
+    def set_parameters(self, values: dict):
+        """Set start values of parameters (or inputs) by name, typed by the model description.
+
+        Raises
+        ------
+        ConfigurationError
+            For an unknown name (with the closest names) or a value of the wrong type.
+        """
+        for name, value in values.items():
+            variable = self.variables.get(name)
+            if variable is None or variable.causality not in ("parameter", "input"):
+                close = difflib.get_close_matches(name, [v for v, var in self.variables.items()
+                                                        if var.causality == "parameter"], n=3)
+                hint = f"; did you mean {', '.join(close)}?" if close else ""
+                raise ConfigurationError(f"{self.name}: no parameter named {name!r}{hint}")
+            converted = _convert(self.name, variable, value)
+            setter = {"Real": self._slave.setReal, "Integer": self._slave.setInteger,
+                      "Boolean": self._slave.setBoolean}[variable.type]
+            self._call(f"fmi2Set{variable.type}({name})",
+                       lambda: setter([variable.valueReference], [converted]))
+
+    def read_parameter(self, name: str):
+        """The current value of a variable by name (for checks after initialisation)."""
+        variable = self.variables[name]
+        getter = {"Real": self._slave.getReal, "Integer": self._slave.getInteger,
+                  "Boolean": self._slave.getBoolean}[variable.type]
+        return getter([variable.valueReference])[0]
+
+    def set_inputs(self, indices=None):
+        """Send the inputs at ``indices`` (all for None) of :attr:`inputs` in one ``fmi2SetReal``."""
+        if indices is None:
+            vr, values, count = self._input_vr, self.inputs, len(self.input_names)
+        else:
+            group = self._input_groups.get(indices)
+            if group is None:
+                group = self._input_groups[indices] = (
+                    (fmi2ValueReference * len(indices))(*[self._input_vr[i] for i in indices]),
+                    (fmi2Real * len(indices))())
+            vr, values = group
+            count = len(indices)
+            inputs = self.inputs
+            for position, i in enumerate(indices):
+                values[position] = inputs[i]
+        try:
+            self._set_real(self._component, vr, count, values)
+        except FMICallException as error:
+            raise self._error("fmi2SetReal", error.status) from None
+
+    def get_outputs(self):
+        """Read every Real output into :attr:`outputs` in one ``fmi2GetReal``; returns it."""
+        try:
+            self._get_real(self._component, self._output_vr, len(self.output_names), self.outputs)
+        except FMICallException as error:
+            raise self._error("fmi2GetReal", error.status) from None
+        return self.outputs
+
+    def do_step(self, time: float, step: float):
+        try:
+            self._do_step(self._component, time, step, fmi2True)
+        except FMICallException as error:
+            raise self._error("fmi2DoStep", error.status, time) from None
+        self.time = time + step
+
+    # ------------------------------------------------------------------ errors
+    def _error(self, call, status, time=None):
+        kind = FmuDiscard if status == FMI2_DISCARD else FmuFailure
+        if status >= FMI2_FATAL:
+            self._fatal = True
+        return kind(self.name, call, self.time if time is None else time, status, self.messages)
+
+    def _call(self, call, function):
+        try:
+            return function()
+        except FMICallException as error:
+            raise self._error(call, error.status) from None
+        except Exception as error:  # e.g. fmpy's "Failed to instantiate model"
+            raise FmuFailure(self.name, f"{call} ({error})", self.time, FMI2_ERROR,
+                             self.messages) from None
+
+
+def _convert(instance, variable, value):
+    where = f"{instance}.{variable.name}"
+    if variable.type == "Real":
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ConfigurationError(f"{where} = {value!r}: expected a number")
+        return float(value)
+    if variable.type == "Integer":
+        if isinstance(value, bool) or not (isinstance(value, int) or
+                                           (isinstance(value, float) and value.is_integer())):
+            raise ConfigurationError(f"{where} = {value!r}: expected an integer")
+        return int(value)
+    if variable.type == "Boolean":
+        if isinstance(value, bool):
+            return value
+        if value in (0, 1):
+            return bool(value)
+        raise ConfigurationError(f"{where} = {value!r}: expected true or false")
+    raise ConfigurationError(f"{where}: type {variable.type} is not supported")

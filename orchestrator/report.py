@@ -1,0 +1,88 @@
+"""``summary.md`` of ``cosim run all``: every scenario's metrics and the paper's claims checked.
+
+The claims are MODEL.md §5's, each tested on the RMS tracking error with the criterion
+written next to it, and marked *holds* or *does not hold* with the numbers behind it.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from .plots import plot_figure_8
+
+TABLE_KEYS = [("rms_tracking_error", "RMS e [m]", "{:.4f}"), ("max_tracking_error", "max e [m]", "{:.4f}"),
+              ("final_tracking_error", "final e [m]", "{:.4f}"),
+              ("rms_deflection", "RMS δ [m]", "{:.2e}"), ("residual_deflection", "residual δ [m]", "{:.2e}"),
+              ("rms_torque", "RMS τ [N·m]", "{:.1f}"), ("max_torque", "max τ [N·m]", "{:.1f}"),
+              ("rms_theta_estimation_error", "θ est. RMS [rad]", "{:.2e}"),
+              ("rms_omega_estimation_error", "θ̇ est. RMS [rad/s]", "{:.2e}"),
+              ("wall_time", "wall [s]", "{:.1f}"), ("real_time_factor", "RTF", "{:.1f}")]
+
+#: "A lot" and "≈" of the claims, made explicit.
+FLS_IMPROVEMENT = 0.25
+FILTER_INDIFFERENCE = 0.10
+
+
+def _claims(rms: dict) -> list[tuple[str, str, bool | None, str]]:
+    """(claim, criterion, holds (None: scenarios missing), numbers)."""
+
+    def have(*ids):
+        return all(i in rms for i in ids)
+
+    found = []
+    if have("baseline", "lqg-ekf", "lqg-flaekf"):
+        found.append(("Filtering alone improves tracking a little",
+                      "RMS e of lqg-ekf and lqg-flaekf below baseline's",
+                      rms["lqg-ekf"] < rms["baseline"] and rms["lqg-flaekf"] < rms["baseline"],
+                      f"baseline {rms['baseline']:.4f}, lqg-ekf {rms['lqg-ekf']:.4f}, "
+                      f"lqg-flaekf {rms['lqg-flaekf']:.4f} m"))
+        found.append(("The FLAEKF is slightly better than the EKF", "RMS e lqg-flaekf < lqg-ekf",
+                      rms["lqg-flaekf"] < rms["lqg-ekf"],
+                      f"lqg-flaekf {rms['lqg-flaekf']:.4f} vs lqg-ekf {rms['lqg-ekf']:.4f} m"))
+    if have("lqg-ekf", "lqg-flaekf", "fls-lqg-ekf", "fls-lqg-flaekf"):
+        gains = [1 - rms["fls-lqg-ekf"] / rms["lqg-ekf"], 1 - rms["fls-lqg-flaekf"] / rms["lqg-flaekf"]]
+        found.append(("FLS vibration suppression improves tracking a lot",
+                      f"FLS lowers RMS e by at least {FLS_IMPROVEMENT:.0%} with either filter",
+                      min(gains) >= FLS_IMPROVEMENT,
+                      f"reduction {gains[0]:.1%} (EKF), {gains[1]:.1%} (FLAEKF)"))
+        spread = abs(rms["fls-lqg-ekf"] - rms["fls-lqg-flaekf"]) / max(rms["fls-lqg-ekf"],
+                                                                       rms["fls-lqg-flaekf"])
+        found.append(("With FLS the choice of filter hardly matters (FLS+EKF ≈ FLS+FLAEKF)",
+                      f"RMS e differ by less than {FILTER_INDIFFERENCE:.0%}",
+                      spread < FILTER_INDIFFERENCE,
+                      f"fls-lqg-ekf {rms['fls-lqg-ekf']:.4f}, fls-lqg-flaekf "
+                      f"{rms['fls-lqg-flaekf']:.4f} m ({spread:.1%} apart)"))
+    if have("pid", "fls-lqg-ekf", "fls-lqg-flaekf"):
+        found.append(("FLS beats classical PID", "RMS e of both FLS scenarios below pid's",
+                      max(rms["fls-lqg-ekf"], rms["fls-lqg-flaekf"]) < rms["pid"],
+                      f"pid {rms['pid']:.4f}, fls-lqg-ekf {rms['fls-lqg-ekf']:.4f}, "
+                      f"fls-lqg-flaekf {rms['fls-lqg-flaekf']:.4f} m"))
+    return found
+
+
+def write_summary(results: list, out: Path) -> Path:
+    """Write ``out/summary.md`` and ``out/figure_8.png`` from the runs' results."""
+    lines = ["# Flexible-robot co-simulation: the paper's scenarios", "",
+             "| scenario | status | " + " | ".join(label for _, label, _ in TABLE_KEYS) + " |",
+             "|---|---|" + "---|" * len(TABLE_KEYS)]
+    for result in results:
+        m = result.metrics
+        cells = [fmt.format(m[key]) if isinstance(m.get(key), float) else "" for key, _, fmt in TABLE_KEYS]
+        status = m["status"] + (f" at {m['status_time']:.3f} s" if "status_time" in m else "")
+        lines.append(f"| {result.scenario} | {status} | " + " | ".join(cells) + " |")
+    completed = {r.scenario: r.metrics["rms_tracking_error"] for r in results
+                 if r.metrics["status"] == "completed"}
+    lines += ["", "## The paper's claims (MODEL.md §5), on the RMS tracking error of the true tip", "",
+              "| claim | criterion | verdict | numbers |", "|---|---|---|---|"]
+    for claim, criterion, holds, numbers in _claims(completed):
+        lines.append(f"| {claim} | {criterion} | {'holds' if holds else 'does not hold'} | {numbers} |")
+    lines += ["", "Claims whose scenarios did not all complete are left out.",
+              "The paper reports Matlab/Simulink execution times of 9 min 44 s (no filtering or "
+              "suppression), 14 min 37 s (FLS + EKF) and 14 min 6 s (FLS + FLAEKF).", "",
+              "![Fig. 8 layout](figure_8.png)", ""]
+    recorders = {r.scenario: r.recorder for r in results if r.recorder is not None
+                 and len(r.recorder.table) > 1}
+    plot_figure_8(recorders, {r.scenario: r.description for r in results}, out / "figure_8.png")
+    path = out / "summary.md"
+    path.write_text("\n".join(lines), encoding="utf-8")
+    return path

@@ -1,0 +1,153 @@
+"""Running a scenario of the paper from the SSP package: parameters, execution, results."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+import json
+from pathlib import Path
+import tempfile
+import time as clock
+import zipfile
+
+from .errors import ConfigurationError, CosimError, FmuDiscard
+from .execution import COMPLETED, FAILED, INTERRUPTED, Execution
+from .fmu_slave import FmuSlave
+from .metrics import compute_metrics
+from .observers import CsvRecorder, MemoryRecorder, ProgressBar
+from .plots import plot_run
+from .ssp_package import extract_ssp
+from .system_structure import read_ssd, read_ssv
+
+DIVERGED = "diverged"
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """One parameter set of the package's ``scenarios/`` folder."""
+
+    id: str
+    description: str
+    parameters: dict
+
+
+def list_scenarios(package: Path) -> list[Scenario]:
+    """The scenarios packed in ``package``, sorted by id."""
+    with tempfile.TemporaryDirectory() as folder:
+        with zipfile.ZipFile(package) as archive:
+            names = sorted(n for n in archive.namelist()
+                           if n.startswith("scenarios/") and n.endswith(".ssv"))
+            archive.extractall(folder, names)
+        return [Scenario(*read_ssv(Path(folder) / name)) for name in names]
+
+
+@dataclass
+class RunResult:
+    """What a scenario run produced; ``error`` is set when it did not complete."""
+
+    scenario: str
+    folder: Path
+    metrics: dict
+    error: CosimError | None = None
+    files: list = field(default_factory=list)
+    recorder: MemoryRecorder | None = None
+    description: str = ""
+
+
+def component_parameters(structure, scenario: Scenario, overrides: dict) -> dict:
+    """``{instance: {parameter: value}}``: the SSD's bindings, then the scenario, then overrides.
+
+    Raises
+    ------
+    ConfigurationError
+        For a name that is not ``instance.parameter`` with a known instance.
+    """
+    parameters = {name: dict(c.parameters) for name, c in structure.components.items()}
+    for source, values in (("scenario " + scenario.id, scenario.parameters),
+                           ("--set", overrides)):
+        for name, value in values.items():
+            instance, dot, parameter = name.partition(".")
+            if not dot or instance not in parameters:
+                raise ConfigurationError(f"{source}: {name!r} is not <instance>.<parameter> "
+                                         f"with an instance of {', '.join(parameters)}")
+            parameters[instance][parameter] = value
+    return parameters
+
+
+def run_scenario(package: Path, scenario_id: str, out: Path, stop_time: float | None = None,
+                 step: float | None = None, algorithm: str = "gauss-seidel",
+                 overrides: dict | None = None, csv_every: int = 10,
+                 progress: bool | None = None) -> RunResult:
+    """Run one scenario of ``package`` and write ``out/<id>/``: results.csv, metrics.json, plots.
+
+    Parameters
+    ----------
+    package : Path
+        The ``.ssp`` file.
+    scenario_id : str
+        A scenario of the package (see :func:`list_scenarios`).
+    out : Path
+        Results folder; the run writes into ``out/<scenario_id>/``.
+    stop_time, step : float, optional
+        Override the SSD's default experiment [s].
+    algorithm : str
+        ``gauss-seidel`` (default) or ``jacobi``.
+    overrides : dict, optional
+        ``{"instance.parameter": value}`` applied after the scenario.
+    csv_every : int
+        Write every ``csv_every``-th communication point to ``results.csv`` (metrics use all).
+    progress : bool, optional
+        Show a progress bar (default: when the terminal is interactive).
+
+    Returns
+    -------
+    RunResult
+        With ``error`` set (and ``metrics["status"]`` not ``completed``) when an FMU stopped
+        the run; the files up to that point are written all the same.
+    """
+    scenarios = {s.id: s for s in list_scenarios(package)}
+    if scenario_id not in scenarios:
+        raise ConfigurationError(f"unknown scenario {scenario_id!r}; known: {', '.join(scenarios)}")
+    scenario = scenarios[scenario_id]
+    folder = Path(out) / scenario_id
+    folder.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(prefix="cosim_") as unpacked:
+        ssd = extract_ssp(package, Path(unpacked))
+        structure = read_ssd(ssd)
+        parameters = component_parameters(structure, scenario, overrides or {})
+        slaves = [FmuSlave(name, ssd.parent / component.source)
+                  for name, component in structure.components.items()]
+        memory = MemoryRecorder()
+        observers = [CsvRecorder(folder / "results.csv", every=csv_every), memory,
+                     ProgressBar(scenario_id, disable=None if progress is None else not progress)]
+        execution = Execution(slaves, structure.connections, structure.start_time,
+                              stop_time if stop_time is not None else structure.stop_time,
+                              step if step is not None else structure.step_size,
+                              algorithm, observers)
+        error = None
+        started = clock.perf_counter()
+        try:
+            execution.run(parameters)
+        except CosimError as caught:
+            error = caught
+        except KeyboardInterrupt:
+            pass
+        wall_time = clock.perf_counter() - started
+    status = execution.status
+    if error is not None:
+        status = DIVERGED if isinstance(error, FmuDiscard) else FAILED
+    metrics = compute_metrics(memory, wall_time)
+    metrics["status"] = status
+    metrics["scenario"] = scenario_id
+    metrics["algorithm"] = algorithm
+    if status != COMPLETED:
+        metrics["status_time"] = execution.time
+        if error is not None:
+            metrics["error"] = str(error)
+    (folder / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n", encoding="utf-8")
+    files = [f for f in (folder / "results.csv", folder / "metrics.json") if f.exists()]
+    if len(memory.table) > 1:
+        files += plot_run(memory, folder, f"{scenario_id}: {scenario.description}")
+    result = RunResult(scenario_id, folder, metrics, error, files, memory, scenario.description)
+    if status == INTERRUPTED:
+        raise KeyboardInterrupt
+    return result
