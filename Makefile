@@ -18,8 +18,7 @@ build: install
 	$(BIN)/cosim build
 
 run: build
-	@echo "The orchestrator (all scenarios) is not built yet: running the FlexibleRobot plant alone."
-	$(BIN)/cosim simulate FlexibleRobot --stop-time 10 --out results/FlexibleRobot_alone.csv
+	$(BIN)/cosim run all --out results
 
 test: install
 	$(BIN)/python -m pytest
@@ -27,10 +26,11 @@ test: install
 test-fast: install
 	$(BIN)/python -m pytest -m "not slow"
 
-bench: install
+bench: build
 	$(BIN)/python benchmarks/plant_step.py
 	$(BIN)/python benchmarks/estimator_step.py
 	$(BIN)/python benchmarks/controller_step.py
+	$(BIN)/python benchmarks/scenario.py
 
 clean:
 	rm -rf build results .pytest_cache

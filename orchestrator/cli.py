@@ -62,9 +62,12 @@ def _run(args) -> int:
                               args.algorithm, overrides, args.csv_every)
         results.append(result)
         m = result.metrics
-        print(f"{scenario_id:16} {m['status']:10} RMS e = {m['rms_tracking_error']:.4f} m, "
-              f"max e = {m['max_tracking_error']:.4f} m, {m['wall_time']:.1f} s wall "
-              f"(real-time factor {m['real_time_factor']:.1f}) -> {result.folder}")
+        if m["rms_tracking_error"] is None:
+            print(f"{scenario_id:16} {m['status']:10} (nothing recorded) -> {result.folder}")
+        else:
+            print(f"{scenario_id:16} {m['status']:10} RMS e = {m['rms_tracking_error']:.4f} m, "
+                  f"max e = {m['max_tracking_error']:.4f} m, {m['wall_time']:.1f} s wall "
+                  f"(real-time factor {m['real_time_factor']:.1f}) -> {result.folder}")
         if result.error is not None:
             print(f"cosim: {scenario_id}: {result.error}", file=sys.stderr)
     if args.scenario == "all":

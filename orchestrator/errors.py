@@ -30,7 +30,7 @@ class FmuCallError(CosimError):
         text = (f"{instance}: {call} at t = {time:.6g} s returned "
                 f"{STATUS_NAMES.get(status, status)}")
         if self.messages:
-            text += "".join(f"\n  {instance}: {m}" for m in self.messages[-10:])
+            text += "".join(f"\n  {m}" for m in self.messages[-10:])
         super().__init__(text)
 
 

@@ -1,8 +1,10 @@
 """An FMU instance as the master drives it, on ``fmpy.fmi2.FMU2Slave``.
 
 Value references are resolved once and the input and output values live in preallocated
-ctypes arrays: one ``fmi2SetReal`` for all inputs and one ``fmi2GetReal`` for all outputs
-per communication step.  pythonfmu FMUs send their log only when logging is on, so the
+ctypes arrays: one ``fmi2GetReal`` for all outputs and one ``fmi2SetReal`` per input group
+per communication step.  In that hot path (``fmi2SetReal``, ``fmi2GetReal``, ``fmi2DoStep``)
+the functions fmpy loaded and typed are called directly and their status checked here:
+fmpy's generic call wrapper costs about 3 µs a call, which is more than a tenth of a run.  pythonfmu FMUs send their log only when logging is on, so the
 instance is created with logging on and the messages of status Warning and above are kept.
 """
 
@@ -78,8 +80,10 @@ class FmuSlave:
         self._call("fmi2Instantiate", lambda: self._slave.instantiate(
             callbacks=self._callbacks, loggingOn=True))
         self._instantiated = True
-        self._set_real, self._get_real = self._slave.fmi2SetReal, self._slave.fmi2GetReal
-        self._do_step, self._component = self._slave.fmi2DoStep, self._slave.component
+        # ctypes caches these on the library: the very functions fmpy gave argtypes/restype.
+        library = self._slave.dll
+        self._set_real, self._get_real = library.fmi2SetReal, library.fmi2GetReal
+        self._do_step, self._component = library.fmi2DoStep, self._slave.component
 
     def setup(self, start_time: float, stop_time: float | None = None):
         self.time = start_time
@@ -164,24 +168,22 @@ class FmuSlave:
             inputs = self.inputs
             for position, i in enumerate(indices):
                 values[position] = inputs[i]
-        try:
-            self._set_real(self._component, vr, count, values)
-        except FMICallException as error:
-            raise self._error("fmi2SetReal", error.status) from None
+        status = self._set_real(self._component, vr, count, values)
+        if status > FMI2_WARNING:
+            raise self._error("fmi2SetReal", status)
 
     def get_outputs(self):
         """Read every Real output into :attr:`outputs` in one ``fmi2GetReal``; returns it."""
-        try:
-            self._get_real(self._component, self._output_vr, len(self.output_names), self.outputs)
-        except FMICallException as error:
-            raise self._error("fmi2GetReal", error.status) from None
+        status = self._get_real(self._component, self._output_vr, len(self.output_names),
+                                self.outputs)
+        if status > FMI2_WARNING:
+            raise self._error("fmi2GetReal", status)
         return self.outputs
 
     def do_step(self, time: float, step: float):
-        try:
-            self._do_step(self._component, time, step, fmi2True)
-        except FMICallException as error:
-            raise self._error("fmi2DoStep", error.status, time) from None
+        status = self._do_step(self._component, time, step, fmi2True)
+        if status > FMI2_WARNING:
+            raise self._error("fmi2DoStep", status, time)
         self.time = time + step
 
     # ------------------------------------------------------------------ errors

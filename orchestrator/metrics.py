@@ -18,6 +18,10 @@ TORQUES = ("controller.tau1", "controller.tau2")
 ANGLES = (("estimator.theta1_hat", "plant.theta1"), ("estimator.theta2_hat", "plant.theta2"))
 RATES = (("estimator.dtheta1_hat", "plant.dtheta1"), ("estimator.dtheta2_hat", "plant.dtheta2"))
 RESIDUAL_WINDOW = 2.0
+METRIC_NAMES = ("rms_tracking_error", "max_tracking_error", "final_tracking_error",
+                "rms_deflection", "max_deflection", "residual_deflection", "rms_torque",
+                "max_torque", "rms_theta_estimation_error", "rms_omega_estimation_error",
+                "simulated_time", "wall_time", "real_time_factor")
 
 
 def _rms(values: np.ndarray) -> float:
@@ -35,7 +39,13 @@ def tracking_error(recorder) -> np.ndarray:
 
 
 def compute_metrics(recorder, wall_time: float) -> dict:
-    """The metrics of MODEL.md §6 (without ``status``, which the runner adds)."""
+    """The metrics of MODEL.md §6 (without ``status``, which the runner adds).
+
+    A metric that cannot be computed (nothing recorded: the run failed before its first
+    point) is None.
+    """
+    if not len(recorder.table):
+        return dict.fromkeys(METRIC_NAMES) | {"simulated_time": 0.0, "wall_time": wall_time}
     time = recorder.column("time")
     error = tracking_error(recorder)
     deflections = np.concatenate([recorder.column(c) for c in DEFLECTIONS])

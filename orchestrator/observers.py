@@ -45,6 +45,8 @@ class MemoryRecorder:
     @property
     def table(self) -> np.ndarray:
         """The recorded rows so far, one column per name of :attr:`columns`."""
+        if self._table is None:
+            return np.empty((0, len(self.columns)))
         return self._table[:self._rows]
 
     def column(self, name: str) -> np.ndarray:

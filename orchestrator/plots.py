@@ -71,10 +71,10 @@ def plot_figure_8(recorders: dict, titles: dict, path: Path) -> Path:
     """2×2 end-effector paths, as the paper's Fig. 8 (a)–(d); missing runs stay empty."""
     layout = ["lqg-ekf", "lqg-flaekf", "fls-lqg-ekf", "fls-lqg-flaekf"]
     figure, grid = plt.subplots(2, 2, figsize=(9, 9))
-    for letter, scenario, axes in zip("abcd", layout, grid.ravel()):
+    for scenario, axes in zip(layout, grid.ravel()):
         if scenario in recorders:
-            _draw_path(axes, recorders[scenario], f"({letter}) {titles[scenario]}")
+            _draw_path(axes, recorders[scenario], f"{scenario}: {titles[scenario]}")
         else:
-            axes.set_title(f"({letter}) {scenario}: not run", fontsize=9)
+            axes.set_title(f"{scenario}: not run", fontsize=9)
             axes.axis("off")
     return _save(figure, path)

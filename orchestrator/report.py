@@ -67,7 +67,7 @@ def write_summary(results: list, out: Path) -> Path:
              "|---|---|" + "---|" * len(TABLE_KEYS)]
     for result in results:
         m = result.metrics
-        cells = [fmt.format(m[key]) if isinstance(m.get(key), float) else "" for key, _, fmt in TABLE_KEYS]
+        cells = [fmt.format(m[key]) if isinstance(m.get(key), float) else "–" for key, _, fmt in TABLE_KEYS]
         status = m["status"] + (f" at {m['status_time']:.3f} s" if "status_time" in m else "")
         lines.append(f"| {result.scenario} | {status} | " + " | ".join(cells) + " |")
     completed = {r.scenario: r.metrics["rms_tracking_error"] for r in results

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 import json
+import math
 from pathlib import Path
 import tempfile
 import time as clock
@@ -23,7 +24,7 @@ DIVERGED = "diverged"
 
 @dataclass(frozen=True)
 class Scenario:
-    """One parameter set of the package's ``scenarios/`` folder."""
+    """One parameter set (``<id>.ssv`` beside the package's SystemStructure.ssd)."""
 
     id: str
     description: str
@@ -34,8 +35,7 @@ def list_scenarios(package: Path) -> list[Scenario]:
     """The scenarios packed in ``package``, sorted by id."""
     with tempfile.TemporaryDirectory() as folder:
         with zipfile.ZipFile(package) as archive:
-            names = sorted(n for n in archive.namelist()
-                           if n.startswith("scenarios/") and n.endswith(".ssv"))
+            names = sorted(n for n in archive.namelist() if "/" not in n and n.endswith(".ssv"))
             archive.extractall(folder, names)
         return [Scenario(*read_ssv(Path(folder) / name)) for name in names]
 
@@ -127,6 +127,8 @@ def run_scenario(package: Path, scenario_id: str, out: Path, stop_time: float | 
         started = clock.perf_counter()
         try:
             execution.run(parameters)
+        except ConfigurationError:
+            raise  # bad input, not a run: nothing to report
         except CosimError as caught:
             error = caught
         except KeyboardInterrupt:
@@ -143,7 +145,10 @@ def run_scenario(package: Path, scenario_id: str, out: Path, stop_time: float | 
         metrics["status_time"] = execution.time
         if error is not None:
             metrics["error"] = str(error)
-    (folder / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n", encoding="utf-8")
+    metrics = {k: None if isinstance(v, float) and not math.isfinite(v) else v
+               for k, v in metrics.items()}  # strict JSON: no NaN or Infinity
+    (folder / "metrics.json").write_text(json.dumps(metrics, indent=2, allow_nan=False) + "\n",
+                                         encoding="utf-8")
     files = [f for f in (folder / "results.csv", folder / "metrics.json") if f.exists()]
     if len(memory.table) > 1:
         files += plot_run(memory, folder, f"{scenario_id}: {scenario.description}")

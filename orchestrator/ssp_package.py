@@ -1,7 +1,7 @@
 """Packing the system into ``FlexibleRobot.ssp`` and finding its parts again.
 
 Layout of the package: ``SystemStructure.ssd`` at the root, the FMUs under ``resources/``
-(as the SSD's component sources say), the scenario parameter sets under ``scenarios/``.
+(as the SSD's component sources say), the scenario parameter sets ``<id>.ssv`` beside the SSD.
 """
 
 from __future__ import annotations
@@ -35,7 +35,7 @@ def pack_ssp(fmu_folder: Path, destination: Path, source_folder: Path = SOURCE_F
                                            "build the FMUs first")
             archive.write(fmu, component.source)
         for scenario in sorted((source_folder / "scenarios").glob("*.ssv")):
-            archive.write(scenario, f"scenarios/{scenario.name}")
+            archive.write(scenario, scenario.name)
     return destination
 
 

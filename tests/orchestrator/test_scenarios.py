@@ -1,0 +1,88 @@
+"""Every scenario of the paper through the four FMUs, short and (marked slow) in full."""
+
+import json
+
+import numpy as np
+import pytest
+
+from orchestrator.cli import main
+from orchestrator.metrics import tracking_error
+from orchestrator.scenario import run_scenario
+
+from .test_ssp import SCENARIOS
+
+METRIC_KEYS = {"rms_tracking_error", "max_tracking_error", "final_tracking_error",
+               "rms_deflection", "max_deflection", "residual_deflection", "rms_torque",
+               "max_torque", "rms_theta_estimation_error", "rms_omega_estimation_error",
+               "wall_time", "real_time_factor", "status"}
+PLOTS = {"path.png", "tracking_error.png", "deflections.png", "torques.png", "adaptation.png"}
+
+
+@pytest.mark.parametrize("scenario", sorted(SCENARIOS))
+def test_every_scenario_runs_for_one_second(ssp_package, tmp_path, scenario):
+    result = run_scenario(ssp_package, scenario, tmp_path, stop_time=1.0, csv_every=1,
+                          progress=False)
+    assert result.error is None and result.metrics["status"] == "completed"
+    folder = tmp_path / scenario
+    assert PLOTS | {"results.csv", "metrics.json"} <= {p.name for p in folder.iterdir()}
+    metrics = json.loads((folder / "metrics.json").read_text())
+    assert METRIC_KEYS <= set(metrics) and metrics["simulated_time"] == 1.0
+    table = np.genfromtxt(folder / "results.csv", delimiter=",", names=True)
+    assert len(table) == 1001 and table["time"][-1] == 1.0
+    # The metric is the true flexible tip against the reference, recomputed from the CSV.
+    error = np.hypot(table["plantx_tip"] - table["trajectoryx_ref"],
+                     table["planty_tip"] - table["trajectoryy_ref"])
+    assert metrics["rms_tracking_error"] == pytest.approx(np.sqrt(np.mean(error**2)), rel=1e-12)
+    assert np.all(np.isfinite(tracking_error(result.recorder)))
+
+
+def test_gauss_seidel_and_jacobi_differ_by_the_feedthrough_delay_only(ssp_package, tmp_path):
+    runs = {a: run_scenario(ssp_package, "lqg-ekf", tmp_path / a, stop_time=0.5, algorithm=a,
+                            progress=False) for a in ("gauss-seidel", "jacobi")}
+    gs, jacobi = (runs[a].metrics["rms_tracking_error"] for a in ("gauss-seidel", "jacobi"))
+    assert gs != jacobi and abs(gs - jacobi) < 0.5 * gs
+
+
+def test_a_diverging_run_reports_where_and_keeps_its_results(ssp_package, tmp_path, capsys):
+    code = main(["run", "baseline", "--stop-time", "2", "--ssp", str(ssp_package), "--out",
+                 str(tmp_path), "--csv-every", "1", "--set", "plant.Ja1=0", "--set", "plant.Ja2=0"])
+    assert code == 1
+    assert "plant: fmi2DoStep at t = " in capsys.readouterr().err
+    metrics = json.loads((tmp_path / "baseline" / "metrics.json").read_text())
+    assert metrics["status"] == "diverged" and 0.0 < metrics["status_time"] < 2.0
+    rows = (tmp_path / "baseline" / "results.csv").read_text().splitlines()
+    assert len(rows) == 2 + round(metrics["status_time"] / 1e-3)
+
+
+def test_a_bad_override_names_the_fmu_and_the_variable(ssp_package, tmp_path, capsys):
+    code = main(["run", "baseline", "--stop-time", "0.01", "--ssp", str(ssp_package), "--out",
+                 str(tmp_path), "--set", "controller.Kss=1"])
+    assert code == 2
+    assert "controller: no parameter named 'Kss'; did you mean Ks" in capsys.readouterr().err
+
+
+def test_a_refused_parameter_fails_the_run_with_the_fmus_message(ssp_package, tmp_path, capsys):
+    code = main(["run", "baseline", "--stop-time", "0.01", "--ssp", str(ssp_package), "--out",
+                 str(tmp_path), "--set", "plant.L1=-4.5"])
+    assert code == 1
+    assert "invalid parameter L1 = -4.5 must be finite and > 0" in capsys.readouterr().err
+    assert json.loads((tmp_path / "baseline" / "metrics.json").read_text())["status"] == "failed"
+
+
+def test_list_names_every_scenario(ssp_package, capsys):
+    assert main(["list", "--ssp", str(ssp_package)]) == 0
+    printed = capsys.readouterr().out
+    assert all(s in printed for s in SCENARIOS) and "Fig. 8 (c)" in printed
+
+
+@pytest.mark.slow
+def test_all_scenarios_in_full_and_fls_tracks_better_than_baseline(ssp_package, tmp_path, capsys):
+    assert main(["run", "all", "--ssp", str(ssp_package), "--out", str(tmp_path)]) == 0
+    metrics = {s: json.loads((tmp_path / s / "metrics.json").read_text()) for s in SCENARIOS}
+    assert all(m["status"] == "completed" and m["simulated_time"] == 42.0 for m in metrics.values())
+    baseline = metrics["baseline"]["rms_tracking_error"]
+    for fls in ("fls-lqg-ekf", "fls-lqg-flaekf"):
+        assert metrics[fls]["rms_tracking_error"] < baseline
+    summary = (tmp_path / "summary.md").read_text()
+    assert all(s in summary for s in SCENARIOS) and "holds" in summary
+    assert (tmp_path / "figure_8.png").stat().st_size > 10_000
