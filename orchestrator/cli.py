@@ -8,6 +8,7 @@ import sys
 
 from .fmu_build import FMU_SOURCES, build_all
 from .errors import CosimError
+from .export import export
 from .fmu_docs import variable_table
 from .report import write_summary
 from .scenario import list_scenarios, run_scenario
@@ -43,6 +44,12 @@ def _package(args) -> Path:
     if not package.exists():
         raise ValueError(f"{package} does not exist: run 'cosim build' first")
     return package
+
+
+def _export(args) -> int:
+    files = export(args.build_dir, args.destination)
+    print(f"exported {len(files)} files to {args.destination} (see {args.destination / 'README.md'})")
+    return 0
 
 
 def _list(args) -> int:
@@ -120,6 +127,14 @@ def make_parser() -> argparse.ArgumentParser:
                              help="the SSP package (default: BUILD_DIR/ssp/FlexibleRobot.ssp)")
         command.add_argument("--build-dir", type=Path, default=DEFAULT_BUILD_DIR,
                              help="root folder of the build products")
+
+    exporting = commands.add_parser("export", formatter_class=formatter,
+                                    help="write the FMUs, the SSP, the parameter sets and a README "
+                                         "on running them in other tools into DIR")
+    exporting.add_argument("destination", type=Path, metavar="DIR", help="the folder to write")
+    exporting.add_argument("--build-dir", type=Path, default=DEFAULT_BUILD_DIR,
+                           help="root folder of the build products")
+    exporting.set_defaults(handler=_export)
 
     listing = commands.add_parser("list", formatter_class=formatter,
                                   help="list the scenarios of the SSP package")

@@ -76,6 +76,12 @@ def test_the_fmu_readme_holds_the_current_variable_table(case, fmu):
     assert variable_table(fmu) in readme
 
 
+def test_fmu_state_capabilities_are_declared_false(fmu):
+    """pythonfmu's default state handling would lose the filters and noise generators."""
+    capabilities = fmpy.read_model_description(str(fmu)).coSimulation
+    assert not capabilities.canGetAndSetFMUstate and not capabilities.canSerializeFMUstate
+
+
 def test_every_output_is_an_initial_unknown(fmu):
     description = fmpy.read_model_description(str(fmu))
     outputs = {v.name for v in description.modelVariables if v.causality == "output"}

@@ -1,0 +1,141 @@
+"""``cosim export DIR``: the FMUs, the SSP and the parameter sets, ready for another tool.
+
+The folder's README says how to run them elsewhere: which Python packages each FMU needs,
+how ``pythonfmu deploy`` installs them, and the environment a host that is not a Python
+program needs so that the FMUs find an interpreter (values measured on the exporting
+machine).
+"""
+
+from __future__ import annotations
+
+import shutil
+import site
+import sys
+import sysconfig
+import zipfile
+from pathlib import Path
+
+from .fmu_build import FMU_SOURCES
+from .ssp_package import SOURCE_FOLDER
+
+
+def python_environment() -> dict:
+    """The host environment a non-Python importer needs, for the running interpreter."""
+    library = Path(sysconfig.get_config_var("LIBDIR")) / (sysconfig.get_config_var("INSTSONAME")
+                                                          or sysconfig.get_config_var("LDLIBRARY"))
+    return {"LD_PRELOAD": str(library), "PYTHONHOME": sys.base_prefix,
+            "PYTHONPATH": ":".join(site.getsitepackages())}
+
+
+def _requirements(fmu: Path) -> list[str]:
+    with zipfile.ZipFile(fmu) as archive:
+        return archive.read("resources/requirements.txt").decode().split()
+
+
+def export(build_dir: Path, destination: Path) -> list[Path]:
+    """Copy the built FMUs, SSP and parameter sets into ``destination`` and write its README.
+
+    Raises
+    ------
+    ValueError
+        If something is not built yet.
+    """
+    fmus = [build_dir / "fmus" / f"{model}.fmu" for model in FMU_SOURCES]
+    package = build_dir / "ssp" / "FlexibleRobot.ssp"
+    missing = [str(p) for p in (*fmus, package) if not p.exists()]
+    if missing:
+        raise ValueError(f"not built: {', '.join(missing)}; run 'cosim build' first")
+    (destination / "fmus").mkdir(parents=True, exist_ok=True)
+    (destination / "scenarios").mkdir(exist_ok=True)
+    written = [Path(shutil.copy2(f, destination / "fmus" / f.name)) for f in fmus]
+    written.append(Path(shutil.copy2(package, destination / package.name)))
+    written += [Path(shutil.copy2(s, destination / "scenarios" / s.name))
+                for s in sorted((SOURCE_FOLDER / "scenarios").glob("*.ssv"))]
+    readme = destination / "README.md"
+    readme.write_text(_readme(fmus), encoding="utf-8")
+    return [*written, readme]
+
+
+def _readme(fmus) -> str:
+    env = python_environment()
+    rows = "\n".join(f"| `fmus/{f.name}` | {', '.join(_requirements(f)) or '(standard library only)'} |"
+                     for f in fmus)
+    all_requirements = sorted({r for f in fmus for r in _requirements(f)})
+    return f"""# Flexible-robot FMUs and SSP, exported
+
+Green & Sasiadek's flexible two-link robot control system as FMI 2.0 co-simulation FMUs
+(written in Python with pythonfmu) and an SSP 1.0 package that wires them.
+
+| file | holds |
+|---|---|
+| `FlexibleRobot.ssp` | `SystemStructure.ssd` (4 components, 18 connections, default experiment 0–42 s at 1 ms in the `com.opensimulationplatform` annotation), the FMUs under `resources/`, the six parameter sets beside the SSD |
+| `fmus/*.fmu` | the same FMUs, for use one by one |
+| `scenarios/*.ssv` | the six scenarios' parameter sets, names `instance.parameter` |
+
+## 1. The Python the FMUs need
+
+A pythonfmu FMU runs its model in the Python interpreter of the process that loads it.
+That interpreter (Python ≥ 3.11) must have these packages:
+
+| FMU | requirements (in the FMU's `resources/requirements.txt`) |
+|---|---|
+{rows}
+
+Install them into that interpreter with pip, or let pythonfmu read each FMU's own file:
+
+```sh
+python -m pip install {' '.join(repr(r) for r in all_requirements)}
+python -m pythonfmu deploy -f fmus/Estimator.fmu      # one FMU at a time
+```
+
+## 2. Python hosts (fmpy, libcosimpy, ecospy)
+
+They already run Python: only the packages above are needed.
+
+```python
+import fmpy
+fmpy.simulate_fmu("fmus/FlexibleRobot.fmu", stop_time=1.0, step_size=1e-3)
+
+from libcosimpy.CosimExecution import CosimExecution          # libcosim: Jacobi, ns steps
+execution = CosimExecution.from_ssp_file("FlexibleRobot.ssp", step_size=1_000_000)
+execution.simulate_until(42_000_000_000)
+
+from ecospy import EcosSimulation                             # ecos (needs libtbb12)
+simulation = EcosSimulation(step_size=1e-3, ssp_path="FlexibleRobot.ssp")
+simulation.init(0.0, "default")
+simulation.step_until(42.0)
+```
+
+The SSD binds, per component, a parameter set named `default` (the baseline switches). For
+another scenario, set its parameters (`scenarios/<id>.ssv`) as start values before
+initialisation: with libcosim `execution.integer_initial_value(...)` and friends, with ecos
+`simulation.set_integer("estimator::mode", 2)` etc. before `simulation.init(0.0)`.
+
+## 3. Hosts that are not Python programs (OMSimulator, fmuCheck, Simulink, Dymola, the libcosim or ecos command lines)
+
+The FMU's binary starts an embedded interpreter: it must find libpython, the standard
+library and the packages. On the machine that exported this folder:
+
+```sh
+export LD_PRELOAD={env['LD_PRELOAD']}
+export PYTHONHOME={env['PYTHONHOME']}
+export PYTHONPATH={env['PYTHONPATH']}
+```
+
+Use your own interpreter's paths elsewhere: `LD_PRELOAD` is its shared library
+(`python3 -c "import sysconfig; print(sysconfig.get_config_var('LIBDIR'))"`), `PYTHONHOME`
+its `sys.base_prefix`, `PYTHONPATH` the site-packages holding the packages of section 1.
+
+## 4. What to expect from these FMUs
+
+- Log messages reach the importer only when it instantiates with logging on (pythonfmu).
+- Invalid parameters are logged with status `fmi2Error` (category `logStatusError`) at
+  initialisation, naming each parameter and its value; the FMU then outputs NaN and refuses
+  every step with `fmi2Discard`. A non-finite input or a diverging state discards the step
+  with a message naming it and the simulated time. No Python exception ever leaves an FMU
+  (pythonfmu would turn it into `fmi2Fatal` and corrupt the interpreter).
+- `canGetAndSetFMUstate` is false: the filters' covariances and the noise generators are
+  internal state that pythonfmu's default state handling would not save.
+- The Estimator and the FuzzyController have direct feedthrough (declared in
+  `ModelStructure`); the plant and the trajectory have none.
+"""

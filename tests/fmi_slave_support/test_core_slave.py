@@ -1,0 +1,82 @@
+"""CoreSlave without an FMU around it: no exception ever leaves it, and it logs with a category."""
+
+import math
+
+from pythonfmu.enums import Fmi2Status
+
+from fmi_slave_support import CoreSlave, ParameterError
+
+
+class _Core:
+    def __init__(self, fail_with):
+        self.fail_with, self.value = fail_with, 1.0
+
+    def step(self):
+        if self.fail_with is not None:
+            raise self.fail_with
+        self.value += 1.0
+
+
+class _Probe(CoreSlave):
+    def __init__(self, fail_with=None, **kwargs):
+        super().__init__(**kwargs)
+        self.fail_with = fail_with
+        self.add_parameter("gain", 1.0, "A gain that must be positive", "1")
+        self.add_input("u", 0.0, "An input", "1")
+        self.add_output("y", "An output", "1", depends_on=())
+
+    def build_core(self):
+        if self.gain <= 0.0:
+            raise ParameterError([f"gain = {self.gain!r} must be > 0"])
+        return _Core(self.fail_with)
+
+    def core_outputs(self):
+        return (self._core.value,)
+
+    def core_step(self, current_time, step_size):
+        self._core.step()
+
+
+def _vr(slave, name):
+    return next(vr for vr, variable in slave.vars.items() if variable.name == name)
+
+
+def _errors(slave):
+    return [(m.status, m.category, m.msg) for m in slave.log_queue if m.status == Fmi2Status.error]
+
+
+def test_an_internal_error_in_a_step_is_logged_with_category_and_discards():
+    slave = _Probe(fail_with=RuntimeError("boom"), instance_name="probe")
+    slave.exit_initialization_mode()
+    assert slave.do_step(0.5, 0.1) is False
+    (status, category, message), = _errors(slave)
+    assert category == "logStatusError" and "internal error" in message and "boom" in message
+    assert "t = 0.5 s" in message and "Traceback" in message
+
+
+def test_an_arithmetic_error_is_a_discarded_step_and_the_state_is_kept():
+    slave = _Probe(fail_with=FloatingPointError("went non-finite"), instance_name="probe")
+    slave.exit_initialization_mode()
+    before = slave.get_real([_vr(slave, "y")])
+    assert slave.do_step(0.0, 0.1) is False
+    assert "went non-finite" in _errors(slave)[0][2]
+    assert slave.get_real([_vr(slave, "y")]) == before
+
+
+def test_refused_parameters_give_nan_outputs_and_refused_steps():
+    slave = _Probe(instance_name="probe")
+    slave.gain = -2.0
+    slave.exit_initialization_mode()
+    assert math.isnan(slave.get_real([_vr(slave, "y")])[0])
+    assert slave.do_step(0.0, 0.1) is False
+    messages = [m for _, _, m in _errors(slave)]
+    assert "probe: invalid parameter gain = -2.0 must be > 0" in messages[0]
+    assert "refused" in messages[-1]
+
+
+def test_a_healthy_step_advances_time_and_outputs():
+    slave = _Probe(instance_name="probe")
+    slave.setup_experiment(2.0)
+    slave.exit_initialization_mode()
+    assert slave.do_step(2.0, 0.25) is True
+    assert slave.time == 2.25 and slave.get_real([_vr(slave, "y")]) == [2.0]
