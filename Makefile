@@ -18,7 +18,7 @@ build: install
 	$(BIN)/cosim build
 
 run: build
-	$(BIN)/cosim run all --out results
+	$(BIN)/cosim run all --out results --force
 
 test: install
 	$(BIN)/python -m pytest

@@ -5,13 +5,14 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 import sys
+import traceback
 
 from .fmu_build import FMU_SOURCES, build_all
-from .errors import CosimError
+from .errors import ConfigurationError, CosimError
 from .export import export
 from .fmu_docs import variable_table
-from .report import write_summary
-from .scenario import list_scenarios, run_scenario
+from .report import SUMMARY_FILES, write_summary
+from .scenario import RESULT_FILES, claim_output, list_scenarios, run_scenario
 from .ssp_package import pack_ssp
 from .standalone import StandaloneRunError, parse_assignments, simulate_alone
 
@@ -61,12 +62,22 @@ def _list(args) -> int:
 def _run(args) -> int:
     package = _package(args)
     known = [s.id for s in list_scenarios(package)]
+    if args.scenario != "all" and args.scenario not in known:
+        raise ConfigurationError(f"unknown scenario {args.scenario!r}; known: {', '.join(known)} "
+                                 "(or 'all')")
     ids = known if args.scenario == "all" else [args.scenario]
     overrides = parse_assignments(args.set)
+    if args.csv_every < 1:
+        raise ConfigurationError(f"--csv-every {args.csv_every}: must be >= 1")
+    # Every output is checked before the first simulation starts.
+    for scenario_id in ids:
+        claim_output(args.out / scenario_id, RESULT_FILES, args.force)
+    if args.scenario == "all":
+        claim_output(args.out, SUMMARY_FILES, args.force)
     results = []
     for scenario_id in ids:
         result = run_scenario(package, scenario_id, args.out, args.stop_time, args.step,
-                              args.algorithm, overrides, args.csv_every)
+                              args.algorithm, overrides, args.csv_every, force=True)
         results.append(result)
         m = result.metrics
         if m["rms_tracking_error"] is None:
@@ -103,7 +114,11 @@ def make_parser() -> argparse.ArgumentParser:
     formatter = argparse.ArgumentDefaultsHelpFormatter
     parser = argparse.ArgumentParser(
         prog="cosim", formatter_class=formatter,
-        description="Flexible-robot co-simulation: build the FMUs and run them.")
+        description="Flexible-robot co-simulation: build the FMUs and run them. Exit codes: 0 "
+                    "done, 1 a run stopped early (its results are kept), 2 bad input, 130 "
+                    "interrupted.")
+    parser.add_argument("--debug", action="store_true",
+                        help="show the Python traceback of an error")
     commands = parser.add_subparsers(dest="command", required=True)
 
     build = commands.add_parser("build", formatter_class=formatter,
@@ -154,8 +169,10 @@ def make_parser() -> argparse.ArgumentParser:
                      help="override a parameter after the scenario's (repeatable)")
     run.add_argument("--out", type=Path, default=Path("results"),
                      help="results folder; a run writes OUT/<scenario>/")
-    run.add_argument("--csv-every", type=int, default=10,
+    run.add_argument("--csv-every", type=int, default=1,
                      help="write every N-th communication point to results.csv (metrics use all)")
+    run.add_argument("--force", action="store_true",
+                     help="replace the results of an earlier run in OUT (otherwise refused)")
     add_package_option(run)
     run.set_defaults(handler=_run)
 
@@ -174,13 +191,26 @@ def make_parser() -> argparse.ArgumentParser:
 
 
 def main(argv=None) -> int:
-    """Entry point of ``cosim``; returns the exit code."""
+    """Entry point of ``cosim``; returns the exit code (see ``cosim --help``)."""
     args = make_parser().parse_args(argv)
     try:
         return args.handler(args)
-    except ValueError as error:
-        print(f"cosim: error: {error}", file=sys.stderr)
+    except KeyboardInterrupt:
+        _report(args, "interrupted: the results so far are kept")
+        return 130
+    except ValueError as error:  # bad input, ConfigurationError included
+        _report(args, f"error: {error}")
         return 2
     except (StandaloneRunError, CosimError) as error:
-        print(f"cosim: {error}", file=sys.stderr)
+        _report(args, str(error))
         return 1
+    except Exception as error:  # a bug: say so in one paragraph, the traceback with --debug
+        _report(args, f"internal error: {type(error).__name__}: {error} "
+                      "(run with --debug for the traceback)")
+        return 1
+
+
+def _report(args, message: str):
+    if args.debug:
+        traceback.print_exc()
+    print(f"cosim: {message}", file=sys.stderr)

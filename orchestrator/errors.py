@@ -46,5 +46,17 @@ class ConfigurationError(CosimError, ValueError):
     """Bad input to the master (unknown variable, ill-typed value, bad step); names it and the value."""
 
 
+class ParametersRefused(FmuFailure, ConfigurationError):
+    """An FMU refused its parameters at initialisation (it logged errors naming them)."""
+
+    def __init__(self, instance: str, call: str, time: float, status: int, messages=()):
+        super().__init__(instance, call, time, status, messages)
+        self.args = (f"{instance}: parameters refused at initialisation, before any step:"
+                     + "".join(f"\n  {m}" for m in self.messages),)
+
+    def __str__(self):
+        return self.args[0]
+
+
 class AlgebraicLoopError(CosimError):
     """Direct-feedthrough connections form a loop: no exchange order exists."""

@@ -6,6 +6,10 @@ however the run ends, and the observers are told how it ended.
 
 from __future__ import annotations
 
+from contextlib import contextmanager
+import signal
+import threading
+
 from .algorithm import ALGORITHMS, Wiring, initial_exchange
 from .errors import ConfigurationError
 
@@ -30,6 +34,27 @@ def step_count(start_time: float, stop_time: float, step: float) -> int:
         raise ConfigurationError(f"step = {step!r} does not divide [{start_time!r}, "
                                  f"{stop_time!r}] into whole steps")
     return steps
+
+
+@contextmanager
+def _sigint_as_request(execution):
+    """While running, SIGINT only asks the loop to stop at the next communication point.
+
+    Most of a run is spent inside the FMUs' own Python code; a KeyboardInterrupt raised
+    there would become fmi2Fatal in pythonfmu and corrupt the interpreter.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def request_stop(signum, frame):
+        execution.stop_requested = True
+
+    previous = signal.signal(signal.SIGINT, request_stop)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
 
 
 class Execution:
@@ -62,6 +87,8 @@ class Execution:
         self.columns = [f"{s.name}.{o}" for s in self.slaves for o in s.output_names]
         self.status = None
         self.time = start_time
+        #: Set (by SIGINT, or by the caller) to stop at the next communication point.
+        self.stop_requested = False
 
     def initialize(self, parameters: dict):
         """Instantiate, apply ``{instance: {parameter: value}}``, exchange until settled, exit.
@@ -88,6 +115,9 @@ class Execution:
     def run(self, parameters: dict | None = None):
         """Initialise and run to the stop time; always closes the slaves and the observers.
 
+        A stop request (SIGINT) ends the run after the current point with :attr:`status`
+        ``interrupted``; no exception is raised for it.
+
         Raises
         ------
         FmuCallError, ConfigurationError, AlgebraicLoopError
@@ -96,28 +126,33 @@ class Execution:
         self.status = FAILED
         started = False
         try:
-            self.initialize(parameters or {})
-            for observer in self.observers:
-                observer.started(self.columns, self.steps)
-            started = True
-            exchange, slaves, observers = self.algorithm.exchange, self.slaves, self.observers
-            t0, h = self.start_time, self.step
-            for k in range(self.steps + 1):
-                self.time = t0 + k * h
-                values = exchange()
-                for observer in observers:
-                    observer.step_complete(k, self.time, values)
-                if k == self.steps:
-                    break
-                for slave in slaves:
-                    slave.do_step(self.time, h)
-            self.status = COMPLETED
-        except KeyboardInterrupt:
+            with _sigint_as_request(self):
+                self.initialize(parameters or {})
+                for observer in self.observers:
+                    observer.started(self.columns, self.steps)
+                started = True
+                self.status = self._loop()
+        except KeyboardInterrupt:  # outside the main thread's handler: still a clean stop
             self.status = INTERRUPTED
-            raise
         finally:
             if started:
                 for observer in self.observers:
                     observer.finished(self.status)
             for slave in self.slaves:
                 slave.close()
+
+    def _loop(self) -> str:
+        exchange, slaves, observers = self.algorithm.exchange, self.slaves, self.observers
+        t0, h = self.start_time, self.step
+        for k in range(self.steps + 1):
+            self.time = t0 + k * h
+            values = exchange()
+            for observer in observers:
+                observer.step_complete(k, self.time, values)
+            if k == self.steps:
+                break
+            if self.stop_requested:
+                return INTERRUPTED
+            for slave in slaves:
+                slave.do_step(self.time, h)
+        return COMPLETED

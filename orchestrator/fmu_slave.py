@@ -19,7 +19,7 @@ from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFr
                        fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, fmi2Real, fmi2True,
                        fmi2ValueReference, calloc, free)
 
-from .errors import ConfigurationError, FmuDiscard, FmuFailure
+from .errors import ConfigurationError, FmuDiscard, FmuFailure, ParametersRefused
 
 FMI2_WARNING, FMI2_DISCARD, FMI2_ERROR, FMI2_FATAL = 1, 2, 3, 4
 
@@ -37,8 +37,15 @@ class FmuSlave:
 
     def __init__(self, name: str, fmu: Path):
         self.name = name
-        self.description = fmpy.read_model_description(str(fmu))
-        self._folder = fmpy.extract(str(fmu))
+        if not Path(fmu).is_file():
+            raise ConfigurationError(f"component {name}: its FMU {Path(fmu).name} is missing "
+                                     "from the SSP package")
+        try:
+            self.description = fmpy.read_model_description(str(fmu))
+            self._folder = fmpy.extract(str(fmu))
+        except Exception as error:  # fmpy raises a variety: BadZipFile, ValidationError, KeyError
+            raise ConfigurationError(f"component {name}: {Path(fmu).name} is not a readable FMU: "
+                                     f"{error}") from None
         self.variables = {v.name: v for v in self.description.modelVariables}
         self.input_names = [v.name for v in self.description.modelVariables if v.causality == "input"]
         self.output_names = [v.name for v in self.description.modelVariables
@@ -109,8 +116,8 @@ class FmuSlave:
         errors = [text for status, text in self.log[self._initialization_log:]
                   if status >= FMI2_ERROR]
         if errors:
-            raise FmuFailure(self.name, "fmi2ExitInitializationMode (errors logged)", self.time,
-                             FMI2_ERROR, errors)
+            raise ParametersRefused(self.name, "fmi2ExitInitializationMode (errors logged)",
+                                    self.time, FMI2_ERROR, errors)
 
     def close(self):
         """Terminate (unless the instance failed fatally) and free; never raises."""

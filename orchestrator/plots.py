@@ -12,6 +12,10 @@ import matplotlib.pyplot as plt  # noqa: E402  (the backend must be chosen first
 from .metrics import DEFLECTIONS, REFERENCE, TIP, TORQUES, tracking_error  # noqa: E402
 
 
+#: The files :func:`plot_run` writes.
+PLOT_FILES = ("path.png", "tracking_error.png", "deflections.png", "torques.png", "adaptation.png")
+
+
 def _draw_path(axes, recorder, title):
     axes.plot(recorder.column(REFERENCE[0]), recorder.column(REFERENCE[1]), "k--", lw=1,
               label="reference")

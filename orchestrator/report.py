@@ -60,6 +60,9 @@ def _claims(rms: dict) -> list[tuple[str, str, bool | None, str]]:
     return found
 
 
+SUMMARY_FILES = ("summary.md", "figure_8.png")
+
+
 def write_summary(results: list, out: Path) -> Path:
     """Write ``out/summary.md`` and ``out/figure_8.png`` from the runs' results."""
     lines = ["# Flexible-robot co-simulation: the paper's scenarios", "",

@@ -15,11 +15,37 @@ from .execution import COMPLETED, FAILED, INTERRUPTED, Execution
 from .fmu_slave import FmuSlave
 from .metrics import compute_metrics
 from .observers import CsvRecorder, MemoryRecorder, ProgressBar
-from .plots import plot_run
+from .plots import PLOT_FILES, plot_run
 from .ssp_package import extract_ssp
 from .system_structure import read_ssd, read_ssv
 
 DIVERGED = "diverged"
+#: What a run writes into its folder (a rerun refuses to mix with them without ``force``).
+RESULT_FILES = ("results.csv", "metrics.json", *PLOT_FILES)
+
+
+def claim_output(folder: Path, ours, force: bool = False):
+    """Check that ``folder`` can be written and holds none of ``ours`` (removed if ``force``).
+
+    Raises
+    ------
+    ConfigurationError
+        If earlier results are there (without ``force``) or the folder cannot be written.
+    """
+    earlier = sorted(name for name in ours if (folder / name).exists())
+    if earlier and not force:
+        raise ConfigurationError(f"{folder} already holds results ({', '.join(earlier)}): use "
+                                 "--force to replace them, or another --out")
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        for name in earlier:
+            (folder / name).unlink()
+        probe = folder / ".cosim-write-check"
+        probe.write_text("", encoding="utf-8")
+        probe.unlink()
+    except OSError as error:
+        raise ConfigurationError(f"cannot write results to {folder}: "
+                                 f"{error.strerror or error}") from None
 
 
 @dataclass(frozen=True)
@@ -75,8 +101,8 @@ def component_parameters(structure, scenario: Scenario, overrides: dict) -> dict
 
 def run_scenario(package: Path, scenario_id: str, out: Path, stop_time: float | None = None,
                  step: float | None = None, algorithm: str = "gauss-seidel",
-                 overrides: dict | None = None, csv_every: int = 10,
-                 progress: bool | None = None) -> RunResult:
+                 overrides: dict | None = None, csv_every: int = 1,
+                 progress: bool | None = None, force: bool = False) -> RunResult:
     """Run one scenario of ``package`` and write ``out/<id>/``: results.csv, metrics.json, plots.
 
     Parameters
@@ -97,19 +123,30 @@ def run_scenario(package: Path, scenario_id: str, out: Path, stop_time: float | 
         Write every ``csv_every``-th communication point to ``results.csv`` (metrics use all).
     progress : bool, optional
         Show a progress bar (default: when the terminal is interactive).
+    force : bool
+        Replace the results of an earlier run in ``out/<scenario_id>/``.
 
     Returns
     -------
     RunResult
         With ``error`` set (and ``metrics["status"]`` not ``completed``) when an FMU stopped
         the run; the files up to that point are written all the same.
+
+    Raises
+    ------
+    ConfigurationError
+        For bad input, before anything is simulated: an unknown scenario, parameters or
+        connections, a step that does not divide the run, an output folder that cannot be
+        written or holds earlier results, parameters an FMU refuses.
+    KeyboardInterrupt
+        After writing the results of an interrupted run (``"status": "interrupted"``).
     """
     scenarios = {s.id: s for s in list_scenarios(package)}
     if scenario_id not in scenarios:
         raise ConfigurationError(f"unknown scenario {scenario_id!r}; known: {', '.join(scenarios)}")
     scenario = scenarios[scenario_id]
     folder = Path(out) / scenario_id
-    folder.mkdir(parents=True, exist_ok=True)
+    claim_output(folder, RESULT_FILES, force)
     with tempfile.TemporaryDirectory(prefix="cosim_") as unpacked:
         ssd = extract_ssp(package, Path(unpacked))
         structure = read_ssd(ssd)
@@ -131,8 +168,6 @@ def run_scenario(package: Path, scenario_id: str, out: Path, stop_time: float | 
             raise  # bad input, not a run: nothing to report
         except CosimError as caught:
             error = caught
-        except KeyboardInterrupt:
-            pass
         wall_time = clock.perf_counter() - started
     status = execution.status
     if error is not None:

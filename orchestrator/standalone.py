@@ -91,6 +91,8 @@ def simulate_alone(fmu: Path, stop_time: float, step_size: float, start_values: 
     if result["time"][-1] < stop_time - 0.5 * step_size:  # fmpy stops quietly on fmi2Discard
         raise StandaloneRunError(f"{fmu.name}: the step from t = {result['time'][-1]:g} s was "
                                  "discarded" + _as_lines(messages))
+    if messages:  # errors logged at initialisation, e.g. refused parameters
+        raise StandaloneRunError(f"{fmu.name}: the FMU reported errors" + _as_lines(messages))
     if out is not None:
         out.parent.mkdir(parents=True, exist_ok=True)
         write_csv(str(out), result)

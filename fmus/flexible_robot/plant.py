@@ -156,10 +156,15 @@ class FlexibleRobotPlant:
         try:
             for _ in range(self.substeps):
                 x = self.arm.rk4_step(x, t1, t2, h)
-        except (ValueError, OverflowError, ZeroDivisionError) as error:
-            raise PlantDivergedError(f"the integration failed ({error})") from None
-        if not all(map(math.isfinite, x)):
-            raise PlantDivergedError("the state became non-finite")
+            finite = all(map(math.isfinite, x))
+        except (ValueError, OverflowError, ZeroDivisionError):  # e.g. M no longer definite
+            finite = False
+        if not finite:
+            start = ", ".join(f"{v:.6g}" for v in self.state)
+            raise PlantDivergedError(
+                "the state diverged: integrating from (theta1, theta2, q1, q2, dtheta1, "
+                f"dtheta2, dq1, dq2) = ({start}) with tau = ({tau1:.6g}, {tau2:.6g}) N.m "
+                "gave a non-finite state")
         self.state = x
         self._outputs = self._compute_outputs()
 

@@ -74,7 +74,7 @@ def test_sigma_only_scales_the_shared_draws():
 def test_a_diverging_step_raises_and_keeps_the_state():
     plant = FlexibleRobotPlant()
     before = plant.state
-    with pytest.raises(PlantDivergedError, match="non-finite"):
+    with pytest.raises(PlantDivergedError, match="state diverged.*non-finite state"):
         plant.step(1e300, 0.0, 1e-3)
     assert plant.state == before
 

@@ -61,12 +61,14 @@ def test_a_bad_override_names_the_fmu_and_the_variable(ssp_package, tmp_path, ca
     assert "controller: no parameter named 'Kss'; did you mean Ks" in capsys.readouterr().err
 
 
-def test_a_refused_parameter_fails_the_run_with_the_fmus_message(ssp_package, tmp_path, capsys):
+def test_a_refused_parameter_is_bad_input_with_the_fmus_message(ssp_package, tmp_path, capsys):
     code = main(["run", "baseline", "--stop-time", "0.01", "--ssp", str(ssp_package), "--out",
                  str(tmp_path), "--set", "plant.L1=-4.5"])
-    assert code == 1
-    assert "invalid parameter L1 = -4.5 must be finite and > 0" in capsys.readouterr().err
-    assert json.loads((tmp_path / "baseline" / "metrics.json").read_text())["status"] == "failed"
+    assert code == 2
+    error = capsys.readouterr().err
+    assert "plant: parameters refused at initialisation, before any step" in error
+    assert "invalid parameter L1 = -4.5 must be finite and > 0" in error
+    assert not (tmp_path / "baseline" / "metrics.json").exists()
 
 
 def test_list_names_every_scenario(ssp_package, capsys):

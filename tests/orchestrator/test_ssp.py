@@ -67,18 +67,21 @@ def test_each_scenarios_parameters_reach_the_fmus(package, tmp_path, scenario):
     ssd = extract_ssp(package, tmp_path)
     structure = read_ssd(ssd)
     chosen = next(s for s in list_scenarios(package) if s.id == scenario)
-    parameters = component_parameters(structure, chosen, {"controller.Ks": 7.5})
+    overrides = {"controller.Ks": 7.5, "plant.seed": 4, "plant.zeta_s": 0.01,
+                  "estimator.alpha_max": 1.35, "trajectory.side": 10.0}
+    parameters = component_parameters(structure, chosen, overrides)
     slaves = [FmuSlave(name, ssd.parent / c.source) for name, c in structure.components.items()]
     execution = Execution(slaves, structure.connections, 0.0, 1.0, 1e-3)
     try:
         execution.initialize(parameters)
         by_name = {s.name: s for s in slaves}
         mode, lqg, fls, law = SCENARIOS[scenario]
-        assert by_name["estimator"].read_parameter("mode") == mode
-        assert by_name["controller"].read_parameter("lqg") == lqg
-        assert by_name["controller"].read_parameter("fls") == fls
-        assert by_name["controller"].read_parameter("law") == law
-        assert by_name["controller"].read_parameter("Ks") == 7.5
+        assert parameters["estimator"]["mode"] == mode and parameters["controller"]["law"] == law
+        assert parameters["controller"]["lqg"] == lqg and parameters["controller"]["fls"] == fls
+        # Every value the run set reads back unchanged: no silent clipping or defaulting.
+        for instance, values in parameters.items():
+            for name, value in values.items():
+                assert by_name[instance].read_parameter(name) == value, f"{instance}.{name}"
     finally:
         for slave in slaves:
             slave.close()
