@@ -4,7 +4,7 @@ VENV ?= .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: install build run test test-fast bench clean
+.PHONY: install build run sweep test test-fast bench clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -20,6 +20,9 @@ build: install
 run: build
 	$(BIN)/cosim run all --out results --force
 
+sweep: build
+	$(BIN)/cosim sweep baseline,lqg-ekf,lqg-flaekf,fls-lqg-ekf,fls-lqg-flaekf,pid --seeds 20 --out sweep
+
 test: install
 	$(BIN)/python -m pytest
 
@@ -31,6 +34,7 @@ bench: build
 	$(BIN)/python benchmarks/estimator_step.py
 	$(BIN)/python benchmarks/controller_step.py
 	$(BIN)/python benchmarks/scenario.py
+	$(BIN)/python benchmarks/sweep.py
 
 clean:
-	rm -rf build results .pytest_cache
+	rm -rf build results sweep .pytest_cache

@@ -12,6 +12,8 @@ from .errors import ConfigurationError, CosimError
 from .export import export
 from .fmu_docs import variable_table
 from .report import SUMMARY_FILES, write_summary
+from .sweep import parse_vary, run_sweep, sweep_tasks
+from .sweep_report import write_sweep_summary
 from .scenario import RESULT_FILES, claim_output, list_scenarios, run_scenario
 from .ssp_package import pack_ssp
 from .standalone import StandaloneRunError, parse_assignments, simulate_alone
@@ -95,6 +97,27 @@ def _run(args) -> int:
     return 1 if any(r.error is not None for r in results) else 0
 
 
+def _sweep(args) -> int:
+    package = _package(args)
+    known = [s.id for s in list_scenarios(package)]
+    scenarios = [s.strip() for s in args.scenarios.split(",") if s.strip()]
+    unknown = [s for s in scenarios if s not in known]
+    if not scenarios or unknown:
+        raise ConfigurationError(f"unknown scenario {', '.join(map(repr, unknown))}; known: "
+                                 f"{', '.join(known)}")
+    varied = parse_vary(args.vary)
+    tasks = sweep_tasks(scenarios, args.seeds, varied)
+    if args.workers is not None and args.workers < 1:
+        raise ConfigurationError(f"--workers {args.workers}: must be >= 1")
+    claim_output(args.out, ("summary.md",), force=True)  # writable; runs.csv is resumed
+    rows = run_sweep(package, tasks, args.out, args.stop_time, args.step, args.workers,
+                     args.scheduler)
+    summary = write_sweep_summary(rows, args.out, list(varied))
+    print(f"{len(rows)} runs in {args.out / 'runs.csv'}; summary written to {summary}\n")
+    print(summary.read_text(encoding="utf-8").split("## Every pair")[0])
+    return 0
+
+
 def _simulate(args) -> int:
     fmu = _built_fmu(args)
     result, wall_time = simulate_alone(fmu, args.stop_time, args.step,
@@ -175,6 +198,25 @@ def make_parser() -> argparse.ArgumentParser:
                      help="replace the results of an earlier run in OUT (otherwise refused)")
     add_package_option(run)
     run.set_defaults(handler=_run)
+
+    sweep = commands.add_parser("sweep", formatter_class=formatter,
+                                help="Monte Carlo and parameter sweeps on Dask, with paired "
+                                     "statistics of the paper's claims")
+    sweep.add_argument("scenarios", metavar="SCENARIO[,SCENARIO...]",
+                       help="comma-separated scenario ids")
+    sweep.add_argument("--seeds", type=int, default=10, help="noise seeds 1..N per combination")
+    sweep.add_argument("--vary", action="append", default=[], metavar="INSTANCE.PARAMETER=V1,V2",
+                       help="values to sweep (repeatable; every combination is run)")
+    sweep.add_argument("--workers", type=int, default=None,
+                       help="worker processes of the local Dask cluster (default: one per core)")
+    sweep.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                       help="run on an existing Dask scheduler (e.g. tcp://host:8786) instead")
+    sweep.add_argument("--stop-time", type=float, default=None, help="stop time [s] (default 42)")
+    sweep.add_argument("--step", type=float, default=None, help="communication step [s] (default 1 ms)")
+    sweep.add_argument("--out", type=Path, default=Path("sweep"),
+                       help="folder of runs.csv (resumed when present), summary.md, box plots")
+    add_package_option(sweep)
+    sweep.set_defaults(handler=_sweep)
 
     simulate = commands.add_parser("simulate", formatter_class=formatter,
                                    help="simulate one built FMU alone, inputs at their start values")

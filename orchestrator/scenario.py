@@ -99,6 +99,54 @@ def component_parameters(structure, scenario: Scenario, overrides: dict) -> dict
     return parameters
 
 
+def simulate_scenario(package: Path, scenario_id: str, stop_time: float | None = None,
+                      step: float | None = None, algorithm: str = "gauss-seidel",
+                      overrides: dict | None = None, observers=()):
+    """Run one scenario of ``package`` in memory; returns ``(scenario, metrics, error, recorder)``.
+
+    ``metrics`` holds MODEL.md §6's keys with ``status`` (``completed``, ``diverged``,
+    ``failed`` or ``interrupted``) and, when not completed, ``status_time`` and ``error``;
+    non-finite numbers are None.  ``observers`` are told of every point beside the memory
+    recorder.  Bad input raises :class:`ConfigurationError` before any step.
+    """
+    scenarios = {s.id: s for s in list_scenarios(package)}
+    if scenario_id not in scenarios:
+        raise ConfigurationError(f"unknown scenario {scenario_id!r}; known: {', '.join(scenarios)}")
+    scenario = scenarios[scenario_id]
+    memory = MemoryRecorder()
+    with tempfile.TemporaryDirectory(prefix="cosim_") as unpacked:
+        ssd = extract_ssp(package, Path(unpacked))
+        structure = read_ssd(ssd)
+        parameters = component_parameters(structure, scenario, overrides or {})
+        slaves = [FmuSlave(name, ssd.parent / component.source)
+                  for name, component in structure.components.items()]
+        execution = Execution(slaves, structure.connections, structure.start_time,
+                              stop_time if stop_time is not None else structure.stop_time,
+                              step if step is not None else structure.step_size,
+                              algorithm, [memory, *observers])
+        error = None
+        started = clock.perf_counter()
+        try:
+            execution.run(parameters)
+        except ConfigurationError:
+            raise  # bad input, not a run: nothing to report
+        except CosimError as caught:
+            error = caught
+        wall_time = clock.perf_counter() - started
+    status = execution.status
+    if error is not None:
+        status = DIVERGED if isinstance(error, FmuDiscard) else FAILED
+    metrics = compute_metrics(memory, wall_time)
+    metrics.update(status=status, scenario=scenario_id, algorithm=algorithm)
+    if status != COMPLETED:
+        metrics["status_time"] = execution.time
+        if error is not None:
+            metrics["error"] = str(error)
+    metrics = {k: None if isinstance(v, float) and not math.isfinite(v) else v
+               for k, v in metrics.items()}  # strict JSON: no NaN or Infinity
+    return scenario, metrics, error, memory
+
+
 def run_scenario(package: Path, scenario_id: str, out: Path, stop_time: float | None = None,
                  step: float | None = None, algorithm: str = "gauss-seidel",
                  overrides: dict | None = None, csv_every: int = 1,
@@ -141,53 +189,18 @@ def run_scenario(package: Path, scenario_id: str, out: Path, stop_time: float | 
     KeyboardInterrupt
         After writing the results of an interrupted run (``"status": "interrupted"``).
     """
-    scenarios = {s.id: s for s in list_scenarios(package)}
-    if scenario_id not in scenarios:
-        raise ConfigurationError(f"unknown scenario {scenario_id!r}; known: {', '.join(scenarios)}")
-    scenario = scenarios[scenario_id]
     folder = Path(out) / scenario_id
     claim_output(folder, RESULT_FILES, force)
-    with tempfile.TemporaryDirectory(prefix="cosim_") as unpacked:
-        ssd = extract_ssp(package, Path(unpacked))
-        structure = read_ssd(ssd)
-        parameters = component_parameters(structure, scenario, overrides or {})
-        slaves = [FmuSlave(name, ssd.parent / component.source)
-                  for name, component in structure.components.items()]
-        memory = MemoryRecorder()
-        observers = [CsvRecorder(folder / "results.csv", every=csv_every), memory,
-                     ProgressBar(scenario_id, disable=None if progress is None else not progress)]
-        execution = Execution(slaves, structure.connections, structure.start_time,
-                              stop_time if stop_time is not None else structure.stop_time,
-                              step if step is not None else structure.step_size,
-                              algorithm, observers)
-        error = None
-        started = clock.perf_counter()
-        try:
-            execution.run(parameters)
-        except ConfigurationError:
-            raise  # bad input, not a run: nothing to report
-        except CosimError as caught:
-            error = caught
-        wall_time = clock.perf_counter() - started
-    status = execution.status
-    if error is not None:
-        status = DIVERGED if isinstance(error, FmuDiscard) else FAILED
-    metrics = compute_metrics(memory, wall_time)
-    metrics["status"] = status
-    metrics["scenario"] = scenario_id
-    metrics["algorithm"] = algorithm
-    if status != COMPLETED:
-        metrics["status_time"] = execution.time
-        if error is not None:
-            metrics["error"] = str(error)
-    metrics = {k: None if isinstance(v, float) and not math.isfinite(v) else v
-               for k, v in metrics.items()}  # strict JSON: no NaN or Infinity
+    observers = [CsvRecorder(folder / "results.csv", every=csv_every),
+                 ProgressBar(scenario_id, disable=None if progress is None else not progress)]
+    scenario, metrics, error, memory = simulate_scenario(package, scenario_id, stop_time, step,
+                                                         algorithm, overrides, observers)
     (folder / "metrics.json").write_text(json.dumps(metrics, indent=2, allow_nan=False) + "\n",
                                          encoding="utf-8")
     files = [f for f in (folder / "results.csv", folder / "metrics.json") if f.exists()]
     if len(memory.table) > 1:
         files += plot_run(memory, folder, f"{scenario_id}: {scenario.description}")
     result = RunResult(scenario_id, folder, metrics, error, files, memory, scenario.description)
-    if status == INTERRUPTED:
+    if metrics["status"] == INTERRUPTED:
         raise KeyboardInterrupt
     return result

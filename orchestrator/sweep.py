@@ -1,0 +1,169 @@
+"""Monte Carlo and parameter sweeps on Dask (``dask.distributed``).
+
+Every combination of scenario × noise seed × varied parameter values is one task: a full
+co-simulation through the SSP package, run in a Dask worker (which loads the FMUs itself)
+and returning its metrics.  Rows go to ``runs.csv`` as tasks finish; a sweep started again
+into the same folder skips the runs already there.
+"""
+
+from __future__ import annotations
+
+import csv
+from dataclasses import dataclass
+import hashlib
+import itertools
+import os
+from pathlib import Path
+import tempfile
+
+from tqdm import tqdm
+
+from .errors import ConfigurationError
+from .metrics import METRIC_NAMES
+from .scenario import simulate_scenario
+from .standalone import parse_assignments
+
+SEED_PARAMETER = "plant.seed"
+STATUS_COLUMNS = ("status", "status_time", "error")
+
+
+@dataclass(frozen=True)
+class SweepTask:
+    """One run of a sweep: a scenario, a seed of the plant's noise, and varied values."""
+
+    scenario: str
+    seed: int
+    varied: tuple = ()
+
+    @property
+    def key(self) -> str:
+        """Identifies the run in ``runs.csv`` (for resuming)."""
+        values = ";".join(f"{name}={value!r}" for name, value in self.varied)
+        return f"{self.scenario}|seed={self.seed}|{values}"
+
+    @property
+    def overrides(self) -> dict:
+        return {SEED_PARAMETER: self.seed, **dict(self.varied)}
+
+
+def parse_vary(assignments) -> dict:
+    """``["inst.param=v1,v2", ...]`` → ``{"inst.param": [v1, v2]}`` (values typed as by --set).
+
+    Raises
+    ------
+    ValueError
+        For an assignment without values, or a value that is not a number or true/false.
+    """
+    varied = {}
+    for assignment in assignments:
+        name, sep, text = assignment.partition("=")
+        if not sep or not name.strip() or not text.strip():
+            raise ValueError(f"--vary {assignment!r}: expected INSTANCE.PARAMETER=V1,V2,...")
+        varied[name.strip()] = [parse_assignments([f"{name}={v}"])[name.strip()]
+                                for v in text.split(",")]
+    if SEED_PARAMETER in varied:
+        raise ValueError(f"--vary {SEED_PARAMETER}: the seeds are set with --seeds")
+    return varied
+
+
+def sweep_tasks(scenarios, seeds: int, varied: dict | None = None) -> list[SweepTask]:
+    """Every combination, seeds 1 … ``seeds``, in a stable order."""
+    if seeds < 1:
+        raise ConfigurationError(f"--seeds {seeds}: must be >= 1")
+    varied = varied or {}
+    names = list(varied)
+    combinations = list(itertools.product(*(varied[n] for n in names))) or [()]
+    return [SweepTask(scenario, seed, tuple(zip(names, values)))
+            for scenario in scenarios for values in combinations for seed in range(1, seeds + 1)]
+
+
+_PACKAGES: dict[str, Path] = {}
+
+
+def run_task(package: bytes, task: SweepTask, stop_time=None, step=None) -> dict:
+    """Run one task (in a Dask worker); never raises: a failure is a row with its message."""
+    digest = hashlib.sha256(package).hexdigest()
+    path = _PACKAGES.get(digest)
+    if path is None or not path.exists():  # one copy of the package per worker process
+        handle, name = tempfile.mkstemp(prefix="cosim_sweep_", suffix=".ssp")
+        with os.fdopen(handle, "wb") as stream:
+            stream.write(package)
+        path = _PACKAGES[digest] = Path(name)
+    row = {"key": task.key, "scenario": task.scenario, "seed": task.seed, **dict(task.varied)}
+    try:
+        _, metrics, _, _ = simulate_scenario(path, task.scenario, stop_time, step,
+                                             overrides=task.overrides)
+    except Exception as error:  # bad input or a bug: recorded, the other tasks go on
+        return row | {"status": "failed", "error": str(error)}
+    return row | {k: metrics.get(k) for k in (*STATUS_COLUMNS, *METRIC_NAMES)}
+
+
+class RunsFile:
+    """``runs.csv``: one row per finished run, appended and flushed as runs arrive."""
+
+    def __init__(self, path: Path, varied_names):
+        self.path = path
+        self.columns = ["key", "scenario", "seed", *varied_names, *STATUS_COLUMNS, *METRIC_NAMES]
+        if path.exists():
+            with open(path, newline="", encoding="utf-8") as stream:
+                header = next(csv.reader(stream), None)
+            if header != self.columns:
+                raise ConfigurationError(f"{path} holds another sweep (columns {header}); "
+                                         "use another --out")
+        else:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            with open(path, "w", newline="", encoding="utf-8") as stream:
+                csv.writer(stream).writerow(self.columns)
+
+    def rows(self) -> list[dict]:
+        with open(self.path, newline="", encoding="utf-8") as stream:
+            return list(csv.DictReader(stream))
+
+    def finished(self) -> set:
+        return {row["key"] for row in self.rows()}
+
+    def append(self, row: dict):
+        with open(self.path, "a", newline="", encoding="utf-8") as stream:
+            csv.writer(stream).writerow(["" if row.get(c) is None else row.get(c)
+                                         for c in self.columns])
+
+
+def run_sweep(package: Path, tasks: list, out: Path, stop_time=None, step=None,
+              workers: int | None = None, scheduler: str | None = None,
+              progress: bool | None = None) -> list[dict]:
+    """Run the tasks not yet in ``out/runs.csv`` on Dask; returns every row of the file.
+
+    Parameters
+    ----------
+    workers : int, optional
+        Worker processes of the local cluster (default: one per core).
+    scheduler : str, optional
+        Address of an existing Dask scheduler; then ``workers`` is not used.
+    """
+    from dask.distributed import Client, LocalCluster, as_completed
+
+    varied_names = [name for name, _ in tasks[0].varied] if tasks else []
+    runs = RunsFile(out / "runs.csv", varied_names)
+    done = runs.finished()
+    pending = [t for t in tasks if t.key not in done]
+    if pending:
+        cluster = None
+        if scheduler is None:
+            cluster = LocalCluster(n_workers=workers or os.cpu_count(), threads_per_worker=1,
+                                   processes=True, dashboard_address=None)
+        client = Client(scheduler or cluster)
+        try:
+            payload = client.scatter(Path(package).read_bytes(), broadcast=True)
+            futures = [client.submit(run_task, payload, task, stop_time, step, pure=False)
+                       for task in pending]
+            bar = tqdm(total=len(tasks), initial=len(tasks) - len(pending), desc="sweep",
+                       unit="run", disable=None if progress is None else not progress)
+            for future in as_completed(futures):
+                runs.append(future.result())
+                bar.update(1)
+            bar.close()
+        finally:
+            client.close()
+            if cluster is not None:
+                cluster.close()
+    return runs.rows()

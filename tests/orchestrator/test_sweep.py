@@ -1,0 +1,102 @@
+"""Sweeps on a Dask LocalCluster, and the paired statistics."""
+
+import csv
+
+import pytest
+
+pytest.importorskip("dask.distributed", reason="dask[distributed] is not installed")
+
+from orchestrator.metrics import METRIC_NAMES  # noqa: E402
+from orchestrator.scenario import simulate_scenario  # noqa: E402
+from orchestrator.sweep import parse_vary, run_sweep, sweep_tasks  # noqa: E402
+from orchestrator.sweep_report import claims, paired_difference, write_sweep_summary  # noqa: E402
+
+STOP = 0.3
+TIMING = {"wall_time", "real_time_factor"}
+
+
+def _value(text):
+    return None if text == "" else float(text)
+
+
+def test_a_sweep_gives_the_metrics_of_the_same_runs_done_one_by_one(ssp_package, tmp_path):
+    tasks = sweep_tasks(["baseline", "fls-lqg-flaekf"], 3)
+    rows = run_sweep(ssp_package, tasks, tmp_path, stop_time=STOP, workers=2, progress=False)
+    assert sorted(r["key"] for r in rows) == sorted(t.key for t in tasks)
+    for row in rows:
+        _, alone, _, _ = simulate_scenario(ssp_package, row["scenario"], stop_time=STOP,
+                                           overrides={"plant.seed": int(row["seed"])})
+        assert row["status"] == alone["status"] == "completed"
+        for name in set(METRIC_NAMES) - TIMING:
+            assert _value(row[name]) == alone[name], (row["key"], name)
+    seeds = {r["seed"] for r in rows}
+    assert seeds == {"1", "2", "3"}
+    by_seed = {r["seed"]: r["rms_tracking_error"] for r in rows if r["scenario"] == "baseline"}
+    assert len(set(by_seed.values())) == 3  # the seeds give different noise
+
+
+def test_an_interrupted_sweep_resumes_without_redoing_finished_runs(ssp_package, tmp_path):
+    tasks = sweep_tasks(["baseline"], 4)
+    run_sweep(ssp_package, tasks[:2], tmp_path, stop_time=STOP, workers=1, progress=False)
+    first_two = (tmp_path / "runs.csv").read_text()
+    rows = run_sweep(ssp_package, tasks, tmp_path, stop_time=STOP, workers=2, progress=False)
+    assert (tmp_path / "runs.csv").read_text().startswith(first_two)  # appended, not redone
+    assert sorted(r["key"] for r in rows) == sorted(t.key for t in tasks)
+    assert len(rows) == 4
+
+
+def test_failing_tasks_are_recorded_with_their_message_and_the_others_go_on(ssp_package, tmp_path):
+    varied = parse_vary(["controller.Ks=15,1e5", "plant.L1=4.5,-1"])
+    tasks = sweep_tasks(["fls-lqg-ekf"], 1, varied)
+    rows = {(r["controller.Ks"], r["plant.L1"]): r
+            for r in run_sweep(ssp_package, tasks, tmp_path, stop_time=STOP, workers=2,
+                               progress=False)}
+    assert rows[("15", "4.5")]["status"] == "completed"
+    diverged = rows[("100000.0", "4.5")]
+    assert diverged["status"] == "diverged" and "the state diverged" in diverged["error"]
+    assert 0.0 < float(diverged["status_time"]) < STOP
+    refused = rows[("15", "-1")]
+    assert refused["status"] == "failed" and "invalid parameter L1 = -1" in refused["error"]
+    summary = write_sweep_summary(list(rows.values()), tmp_path, list(varied)).read_text()
+    assert "did not complete" in summary and "diverged" in summary
+
+
+def test_parse_vary_types_values_and_refuses_bad_ones():
+    assert parse_vary(["controller.Ks=5,10", "controller.fls=true,false"]) == {
+        "controller.Ks": [5, 10], "controller.fls": [True, False]}
+    with pytest.raises(ValueError, match="expected INSTANCE.PARAMETER=V1,V2"):
+        parse_vary(["controller.Ks="])
+    with pytest.raises(ValueError, match="not a number"):
+        parse_vary(["controller.Ks=5,fast"])
+    with pytest.raises(ValueError, match="--seeds"):
+        parse_vary(["plant.seed=1,2"])
+
+
+def _rows(values_by_scenario):
+    return [{"key": f"{s}|{i}", "scenario": s, "seed": str(i + 1), "status": "completed",
+             "rms_tracking_error": str(v)} for s, values in values_by_scenario.items()
+            for i, v in enumerate(values)]
+
+
+def test_paired_difference_is_the_mean_and_t_interval_of_the_differences():
+    a = [0.10, 0.12, 0.11, 0.13, 0.09]
+    b = [0.15, 0.16, 0.18, 0.14, 0.17]
+    mean, low, high, n = paired_difference(_rows({"x": a, "y": b}), "x", "y",
+                                           "rms_tracking_error")
+    d = [p - q for p, q in zip(a, b)]
+    expected_mean = sum(d) / 5
+    sd = (sum((x - expected_mean) ** 2 for x in d) / 4) ** 0.5
+    half = 2.7764451051977987 * sd / 5**0.5  # t(0.975, 4)
+    assert (mean, low, high, n) == pytest.approx((expected_mean, expected_mean - half,
+                                                  expected_mean + half, 5), rel=1e-12)
+
+
+def test_claim_verdicts_follow_the_intervals():
+    values = {"baseline": [0.20, 0.21, 0.19, 0.22], "lqg-ekf": [0.10, 0.11, 0.12, 0.10],
+              "lqg-flaekf": [0.105, 0.108, 0.125, 0.10]}
+    verdicts = {c: v for c, _, v, _ in claims(_rows(values))}
+    assert verdicts["Filtering alone improves tracking"] == "supported"
+    assert verdicts["The FLAEKF is better than the EKF"] in ("not supported", "inconclusive")
+    values["lqg-flaekf"] = [0.12, 0.13, 0.14, 0.13]
+    assert {c: v for c, _, v, _ in claims(_rows(values))}[
+        "The FLAEKF is better than the EKF"] == "not supported"
