@@ -1,6 +1,6 @@
 """FMI 2.0 co-simulation slave ``Estimator``: maps MODEL.md §3's variables onto the core."""
 
-from fmi_slave_support import CoreSlave, ParameterError
+from fmi_slave_support import CoreSlave
 from estimator.kalman import FilterParameters, PriorEstimate, StateEstimator
 from rigid_arm import RigidArmParameters
 
@@ -42,10 +42,7 @@ class Estimator(CoreSlave):
         self.add_outputs(_OUTPUTS, depends_on=tuple(_MEASUREMENTS))
 
     def build_core(self):
-        settings, arm, prior = map(self.parameter_group, _PARAMETER_GROUPS)
-        problems = settings.problems() + arm.problems() + prior.problems()
-        if problems:
-            raise ParameterError(problems)
+        settings, arm, prior = self.parameter_groups(_PARAMETER_GROUPS)
         return StateEstimator(arm, settings, prior)
 
     def _measurement(self):

@@ -2,8 +2,8 @@
 
 from .dynamics import ArmParameters, FlexibleArm
 from .mode_shape import BETA_1, ModeShape
-from .plant import (OUTPUT_NAMES, FlexibleRobotPlant, InitialState, NoiseParameters,
-                    PlantDivergedError)
+from .plant import (OUTPUT_NAMES, FlexibleRobotPlant, InitialState, IntegrationSettings,
+                    NoiseParameters, PlantDivergedError)
 
 __all__ = ["ArmParameters", "FlexibleArm", "BETA_1", "ModeShape", "OUTPUT_NAMES",
-           "FlexibleRobotPlant", "InitialState", "NoiseParameters", "PlantDivergedError"]
+           "FlexibleRobotPlant", "InitialState", "IntegrationSettings", "NoiseParameters", "PlantDivergedError"]

@@ -1,10 +1,11 @@
 """FMI 2.0 co-simulation slave ``FlexibleRobot``: maps MODEL.md §1's variables onto the core."""
 
-from fmi_slave_support import CoreSlave, ParameterError
+from fmi_slave_support import CoreSlave
 from flexible_robot.dynamics import ArmParameters
-from flexible_robot.plant import FlexibleRobotPlant, InitialState, NoiseParameters
+from flexible_robot.plant import (FlexibleRobotPlant, InitialState, IntegrationSettings,
+                                  NoiseParameters)
 
-_PARAMETER_GROUPS = (ArmParameters, NoiseParameters, InitialState)
+_PARAMETER_GROUPS = (ArmParameters, NoiseParameters, InitialState, IntegrationSettings)
 _OUTPUTS = {
     "theta1": ("rad", "True absolute angle of link 1"),
     "theta2": ("rad", "True angle of link 2 relative to link 1's tip tangent"),
@@ -35,19 +36,13 @@ class FlexibleRobot(CoreSlave):
         super().__init__(**kwargs)
         for group in _PARAMETER_GROUPS:
             self.add_parameter_group(group)
-        self.add_parameter("substeps", 1, "RK4 steps per communication step")
         self.add_input("tau1", 0.0, "Torque applied at joint 1", "N.m")
         self.add_input("tau2", 0.0, "Torque applied at joint 2", "N.m")
         self.add_outputs(_OUTPUTS, depends_on=())
 
     def build_core(self):
-        arm, noise, initial_state = map(self.parameter_group, _PARAMETER_GROUPS)
-        problems = arm.problems() + noise.problems() + initial_state.problems()
-        if self.substeps < 1:
-            problems.append(f"substeps = {self.substeps!r} must be >= 1")
-        if problems:
-            raise ParameterError(problems)
-        return FlexibleRobotPlant(arm, noise, initial_state, self.substeps)
+        arm, noise, initial_state, integration = self.parameter_groups(_PARAMETER_GROUPS)
+        return FlexibleRobotPlant(arm, noise, initial_state, integration.substeps)
 
     def core_outputs(self):
         return self._core.outputs()

@@ -89,6 +89,17 @@ class InitialState:
         return finite(self, [f.name for f in fields(self)])
 
 
+@dataclass(frozen=True)
+class IntegrationSettings:
+    """How finely the plant integrates a communication step."""
+
+    substeps: int = parameter(1, None, "RK4 steps per communication step")
+
+    def problems(self) -> list[str]:
+        """Return one message per invalid setting (empty when all are valid)."""
+        return [] if self.substeps >= 1 else [f"substeps = {self.substeps!r} must be >= 1"]
+
+
 class _NormalStream:
     """Standard normal vectors of a fixed width, drawn in blocks from one generator."""
 

@@ -107,6 +107,20 @@ class CoreSlave(Fmi2Slave):
         """An instance of the dataclass ``group`` from the current parameter values."""
         return group(**{field.name: getattr(self, field.name) for field in dataclasses.fields(group)})
 
+    def parameter_groups(self, groups) -> list:
+        """Instances of every dataclass of ``groups``, each checked by its ``problems()``.
+
+        Raises
+        ------
+        ParameterError
+            Naming every invalid parameter of every group.
+        """
+        instances = [self.parameter_group(group) for group in groups]
+        problems = [problem for instance in instances for problem in instance.problems()]
+        if problems:
+            raise ParameterError(problems)
+        return instances
+
     def add_input(self, name: str, start: float, description: str, unit: str | None = None,
                   feedthrough: bool = False):
         """Register a continuous Real input with its start value.

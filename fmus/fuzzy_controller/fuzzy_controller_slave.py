@@ -1,6 +1,6 @@
 """FMI 2.0 co-simulation slave ``FuzzyController``: maps MODEL.md §4's variables onto the core."""
 
-from fmi_slave_support import CoreSlave, ParameterError
+from fmi_slave_support import CoreSlave
 from fuzzy_controller.control_law import INPUT_NAMES, ControllerParameters, FuzzyController as Law
 from rigid_arm import RigidArmParameters
 
@@ -42,10 +42,7 @@ class FuzzyController(CoreSlave):
         self.add_outputs(_OUTPUTS, depends_on=INPUT_NAMES)
 
     def build_core(self):
-        params, arm = map(self.parameter_group, _PARAMETER_GROUPS)
-        problems = params.problems() + arm.problems()
-        if problems:
-            raise ParameterError(problems)
+        params, arm = self.parameter_groups(_PARAMETER_GROUPS)
         return Law(arm, params)
 
     def _inputs(self):

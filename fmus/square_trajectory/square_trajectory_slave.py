@@ -1,6 +1,6 @@
 """FMI 2.0 co-simulation slave ``SquareTrajectory``: MODEL.md §2's reference as outputs of time."""
 
-from fmi_slave_support import CoreSlave, ParameterError
+from fmi_slave_support import CoreSlave
 from square_trajectory.square import SquareParameters, SquarePath
 
 _OUTPUTS = {
@@ -25,9 +25,7 @@ class SquareTrajectory(CoreSlave):
         self.add_outputs(_OUTPUTS, depends_on=())
 
     def build_core(self):
-        params = self.parameter_group(SquareParameters)
-        if params.problems():
-            raise ParameterError(params.problems())
+        params, = self.parameter_groups((SquareParameters,))
         return SquarePath(params)
 
     def core_outputs(self):
