@@ -63,7 +63,7 @@ def main():
     args = parser.parse_args()
     scenarios = {s.id: s for s in list_scenarios(args.ssp)}
     ids = args.scenarios or list(scenarios)
-    print(f"| scenario | FMUs wall [s] | real-time factor | cores in-process [s] | overhead ratio |")
+    print("| scenario | FMUs wall [s] | real-time factor | cores in-process [s] | overhead ratio |")
     print("|---|---|---|---|---|")
     worst_wall = worst_ratio = 0.0
     with tempfile.TemporaryDirectory() as out:

@@ -103,7 +103,7 @@ def report(title: str, fmu_timings, core_timing, target_us: float, detail: str):
     print(f"  through fmpy, preallocated arrays ({detail}):")
     print(f"      best {fmu_best:6.1f} us, median {fmu_median:6.1f} us   target <= {target_us:g} us"
           f" -> {verdict}")
-    print(f"  through fmpy, FMU2Slave.setReal/getReal lists:")
+    print("  through fmpy, FMU2Slave.setReal/getReal lists:")
     print(f"      best {easy_best:6.1f} us, median {easy_median:6.1f} us")
     print(f"  core alone: best {core_best:6.1f} us, median {core_median:6.1f} us; FMI overhead "
           f"{fmu_median - core_median:.1f} us per step")

@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 
-from flexible_robot import (FlexibleRobotPlant, InitialState, NoiseParameters, OUTPUT_NAMES,
+from flexible_robot import (FlexibleRobotPlant, NoiseParameters, OUTPUT_NAMES,
                             PlantDivergedError, ArmParameters)
 from tests.fmu_instance import open_instance
 

@@ -1,8 +1,6 @@
 """Faults and bad input (issue 7): one paragraph naming what and where, nothing lost or leaked."""
 
 import json
-import os
-from pathlib import Path
 import signal
 import subprocess
 import sys
@@ -15,7 +13,7 @@ from hypothesis import given, settings, strategies as st
 from orchestrator.cli import main
 from orchestrator.ssp_package import SOURCE_FOLDER, SSD_NAME, pack_ssp
 from orchestrator.standalone import parse_assignments
-from orchestrator.system_structure import SystemStructureError, read_ssd, read_ssv
+from orchestrator.system_structure import SystemStructureError, read_ssv
 
 
 def _run(package, out, *extra, stop="0.05"):
@@ -78,13 +76,13 @@ def test_a_malformed_parameter_set_names_file_and_line(tmp_path, text, expected)
     assert "hand-edited.ssv" in str(raised.value)
 
 
-def _package_with(tmp_path, ssd_text=None, scenario=None, drop=None):
+def _source_with(tmp_path, ssd_text):
+    """A copy of the SSP sources (``ssp/``) with another SSD."""
     source = tmp_path / "source"
     (source / "scenarios").mkdir(parents=True)
-    (source / SSD_NAME).write_text(ssd_text or (SOURCE_FOLDER / SSD_NAME).read_text())
+    (source / SSD_NAME).write_text(ssd_text)
     for ssv in (SOURCE_FOLDER / "scenarios").glob("*.ssv"):
-        (source / "scenarios" / ssv.name).write_text(scenario if scenario and ssv.stem == "baseline"
-                                                     else ssv.read_text())
+        (source / "scenarios" / ssv.name).write_text(ssv.read_text())
     return source
 
 
@@ -96,7 +94,7 @@ def _package_with(tmp_path, ssd_text=None, scenario=None, drop=None):
 def test_a_bad_connection_is_refused_naming_it(built_fmus, tmp_path, capsys, old, new, expected):
     text = (SOURCE_FOLDER / SSD_NAME).read_text()
     assert old in text
-    source = _package_with(tmp_path, ssd_text=text.replace(old, new, 1))
+    source = _source_with(tmp_path, text.replace(old, new, 1))
     fmus = next(iter(built_fmus.values())).parent
     package = pack_ssp(fmus, tmp_path / "bad.ssp", source_folder=source)
     assert _run(package, tmp_path / "out") == 2

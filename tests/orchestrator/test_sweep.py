@@ -1,6 +1,5 @@
 """Sweeps on a Dask LocalCluster, and the paired statistics."""
 
-import csv
 
 import pytest
 
