@@ -14,6 +14,15 @@ import numpy as np
 from tqdm import tqdm
 
 
+def _fill_row(row, time, values):
+    """Write ``time`` and every slave's outputs, in column order, into the array ``row``."""
+    row[0] = time
+    position = 1
+    for outputs in values:
+        row[position:position + len(outputs)] = outputs
+        position += len(outputs)
+
+
 class MemoryRecorder:
     """Keeps every ``every``-th point in a preallocated numpy array (for metrics and plots)."""
 
@@ -31,12 +40,7 @@ class MemoryRecorder:
     def step_complete(self, step, time, values):
         if step % self.every:
             return
-        row = self._table[self._rows]
-        row[0] = time
-        position = 1
-        for outputs in values:
-            row[position:position + len(outputs)] = outputs
-            position += len(outputs)
+        _fill_row(self._table[self._rows], time, values)
         self._rows += 1
 
     def finished(self, status):
@@ -63,27 +67,30 @@ class CsvRecorder:
     def __init__(self, path: Path, every: int = 1, flush_rows: int = 1000):
         self.path, self.every, self.flush_rows = Path(path), every, flush_rows
         self._file = None
-        self._pending = []
+        self._block = None
+        self._rows = 0
 
     def started(self, columns, steps):
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self._file = open(self.path, "w", newline="", encoding="utf-8")
-        self._writer = csv.writer(self._file)
-        self._writer.writerow(["time", *columns])
+        csv.writer(self._file).writerow(["time", *columns])
+        self._block = np.empty((self.flush_rows, len(columns) + 1))
+        self._rows = 0
 
     def step_complete(self, step, time, values):
         if step % self.every:
             return
-        row = [repr(time)]
-        for outputs in values:
-            row.extend(map(repr, outputs))
-        self._pending.append(row)
-        if len(self._pending) >= self.flush_rows:
+        _fill_row(self._block[self._rows], time, values)
+        self._rows += 1
+        if self._rows == self.flush_rows:
             self._flush()
 
     def _flush(self):
-        self._writer.writerows(self._pending)
-        self._pending.clear()
+        """Write the buffered rows (shortest round-trip repr of each value) and flush."""
+        lines = [",".join(map(repr, row)) for row in self._block[:self._rows].tolist()]
+        if lines:
+            self._file.write("\n".join(lines) + "\n")
+        self._rows = 0
         self._file.flush()
 
     def finished(self, status):
