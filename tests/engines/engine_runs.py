@@ -13,9 +13,13 @@ plant's RK4 step then differ by an ulp or two.
 
 from __future__ import annotations
 
+from pathlib import Path
+import tempfile
+
 import numpy as np
 
 from orchestrator.scenario import component_parameters, list_scenarios
+from orchestrator.ssp_package import extract_ssp
 from orchestrator.system_structure import read_ssd
 from tests.conformance.reference import read_csv
 from tests.fmu_instance import open_instance
@@ -55,13 +59,8 @@ def fmpy_set_step_read(fmu, case, steps):
 def scenario_parameters(package, scenario_id) -> dict:
     """``{"instance.parameter": value}``: the SSD's bindings then the scenario's, as our master."""
     scenario = next(s for s in list_scenarios(package) if s.id == scenario_id)
-    import tempfile
-    import zipfile
-    from pathlib import Path
     with tempfile.TemporaryDirectory() as folder:
-        with zipfile.ZipFile(package) as archive:
-            archive.extract("SystemStructure.ssd", folder)
-        structure = read_ssd(Path(folder) / "SystemStructure.ssd")
+        structure = read_ssd(extract_ssp(package, Path(folder)))
     per_instance = component_parameters(structure, scenario, {})
     return {f"{i}.{p}": v for i, values in per_instance.items() for p, v in values.items()}
 
