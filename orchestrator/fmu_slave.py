@@ -24,6 +24,28 @@ from .errors import ConfigurationError, FmuDiscard, FmuFailure, ParametersRefuse
 FMI2_WARNING, FMI2_DISCARD, FMI2_ERROR, FMI2_FATAL = 1, 2, 3, 4
 
 
+def logging_callbacks(on_message) -> fmi2CallbackFunctions:
+    """fmi2 callbacks with fmpy's memory functions and a logger calling
+    ``on_message(status, category, text)`` (category and text decoded).
+
+    Keep the returned object alive as long as the instance: it owns the C callbacks.
+    """
+    def logger(environment, instance, status, category, message):
+        on_message(status, (category or b"").decode("utf-8", "replace"),
+                   message.decode("utf-8", "replace"))
+
+    callbacks = fmi2CallbackFunctions()
+    callbacks.logger = fmi2CallbackLoggerTYPE(logger)
+    callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+    callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+    return callbacks
+
+
+def typed_accessor(slave: FMU2Slave, kind: str, variable_type: str):
+    """``slave``'s ``set`` or ``get`` method (``kind``) for Real, Integer or Boolean variables."""
+    return getattr(slave, f"{kind}{variable_type}")
+
+
 class FmuSlave:
     """One FMU instance: parameters, initialisation, batched inputs/outputs, steps.
 
@@ -74,16 +96,13 @@ class FmuSlave:
     # ------------------------------------------------------------------ life cycle
     def instantiate(self):
         """Load the FMU and create the instance (logging on)."""
-        def logger(environment, instance, status, category, message):
+        def keep(status, category, text):
             if status >= FMI2_WARNING:
-                self.log.append((status, message.decode("utf-8", "replace")))
+                self.log.append((status, text))
             if status >= FMI2_FATAL:
                 self._fatal = True
 
-        self._callbacks = fmi2CallbackFunctions()
-        self._callbacks.logger = fmi2CallbackLoggerTYPE(logger)
-        self._callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
-        self._callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+        self._callbacks = logging_callbacks(keep)
         self._call("fmi2Instantiate", lambda: self._slave.instantiate(
             callbacks=self._callbacks, loggingOn=True))
         self._instantiated = True
@@ -148,17 +167,14 @@ class FmuSlave:
                 hint = f"; did you mean {', '.join(close)}?" if close else ""
                 raise ConfigurationError(f"{self.name}: no parameter named {name!r}{hint}")
             converted = _convert(self.name, variable, value)
-            setter = {"Real": self._slave.setReal, "Integer": self._slave.setInteger,
-                      "Boolean": self._slave.setBoolean}[variable.type]
+            setter = typed_accessor(self._slave, "set", variable.type)
             self._call(f"fmi2Set{variable.type}({name})",
                        lambda: setter([variable.valueReference], [converted]))
 
     def read_parameter(self, name: str):
         """The current value of a variable by name (for checks after initialisation)."""
         variable = self.variables[name]
-        getter = {"Real": self._slave.getReal, "Integer": self._slave.getInteger,
-                  "Boolean": self._slave.getBoolean}[variable.type]
-        return getter([variable.valueReference])[0]
+        return typed_accessor(self._slave, "get", variable.type)([variable.valueReference])[0]
 
     def set_inputs(self, indices=None):
         """Send the inputs at ``indices`` (all for None) of :attr:`inputs` in one ``fmi2SetReal``."""

@@ -12,8 +12,9 @@ from pathlib import Path
 
 import fmpy
 from fmpy.fmi1 import FMICallException
-from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, \
-    fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE, calloc, free
+from fmpy.fmi2 import FMU2Slave
+
+from orchestrator.fmu_slave import logging_callbacks, typed_accessor
 
 FMI2_STATUS_FATAL = 4
 
@@ -39,13 +40,7 @@ class Instance:
                                modelIdentifier=self.description.coSimulation.modelIdentifier,
                                instanceName=instance_name)
 
-        def logger(environment, instance, status, category, message):
-            self.log.append((status, (category or b"").decode(), message.decode()))
-
-        self._callbacks = fmi2CallbackFunctions()
-        self._callbacks.logger = fmi2CallbackLoggerTYPE(logger)
-        self._callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
-        self._callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+        self._callbacks = logging_callbacks(lambda *entry: self.log.append(entry))
         self.slave.instantiate(callbacks=self._callbacks, loggingOn=True)
 
     def vr(self, names):
@@ -55,10 +50,7 @@ class Instance:
     def set(self, values: dict):
         """Set variables by name, each with the setter of its type."""
         for name, value in values.items():
-            kind = self.variables[name].type
-            setter = {"Real": self.slave.setReal, "Integer": self.slave.setInteger,
-                      "Boolean": self.slave.setBoolean}[kind]
-            setter(self.vr([name]), [value])
+            typed_accessor(self.slave, "set", self.variables[name].type)(self.vr([name]), [value])
 
     def get(self, names) -> list[float]:
         """Real values of ``names`` in one call."""
