@@ -198,15 +198,19 @@ class StateEstimator:
                    covariance[0], covariance[5], covariance[10], covariance[15])
         return _Update(z, residual, alpha, estimate, covariance, outputs)
 
-    def _fuzzy_alpha(self, residual, p) -> float:
-        """α from the mean of the last ``window`` residuals (this one included) and P_z."""
-        history = self._residuals
+    def _kept_sum(self) -> tuple:
+        """Sum of the residuals that stay in the window when the next one is appended."""
         t0, t1, t2, t3 = self._residual_sum
-        count = len(history) + 1
-        if count > history.maxlen:
+        history = self._residuals
+        if len(history) == history.maxlen:
             o0, o1, o2, o3 = history[0]
             t0, t1, t2, t3 = t0 - o0, t1 - o1, t2 - o2, t3 - o3
-            count -= 1
+        return t0, t1, t2, t3
+
+    def _fuzzy_alpha(self, residual, p) -> float:
+        """α from the mean of the last ``window`` residuals (this one included) and P_z."""
+        t0, t1, t2, t3 = self._kept_sum()
+        count = min(len(self._residuals) + 1, self._residuals.maxlen)
         m0, m1, m2, m3 = self._mean_scale
         mean_in = min(1.0, max(abs(t0 + residual[0]) * m0, abs(t1 + residual[1]) * m1,
                                abs(t2 + residual[2]) * m2, abs(t3 + residual[3]) * m3) / count)
@@ -259,14 +263,10 @@ class StateEstimator:
         if not math.isfinite(sum(p_next)):
             raise FloatingPointError("the predicted covariance became non-finite")
         # Commit only once nothing can fail any more.
-        history = self._residuals
-        t0, t1, t2, t3 = self._residual_sum
-        if len(history) == history.maxlen:
-            o0, o1, o2, o3 = history[0]
-            t0, t1, t2, t3 = t0 - o0, t1 - o1, t2 - o2, t3 - o3
+        t0, t1, t2, t3 = self._kept_sum()
         r0, r1, r2, r3 = update.residual
         self._residual_sum = (t0 + r0, t1 + r1, t2 + r2, t3 + r3)
-        history.append(update.residual)
+        self._residuals.append(update.residual)
         self.prior = x_next
         self.prior_covariance = p_next
         if s.n_scale != 0.0:  # else N stays 0
