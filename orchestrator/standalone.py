@@ -28,11 +28,12 @@ def parse_assignments(assignments) -> dict[str, float | int | bool]:
         name, sep, text = assignment.partition("=")
         if not sep or not name:
             raise ValueError(f"--set {assignment!r}: expected NAME=VALUE")
-        values[name.strip()] = _parse_value(name, text.strip())
+        values[name.strip()] = parse_value(name, text.strip())
     return values
 
 
-def _parse_value(name, text):
+def parse_value(name: str, text: str):
+    """``text`` as int, then float, then true/false; ValueError naming ``name`` otherwise."""
     for kind in (int, float):
         try:
             return kind(text)

@@ -21,7 +21,7 @@ from tqdm import tqdm
 from .errors import ConfigurationError
 from .metrics import METRIC_NAMES
 from .scenario import simulate_scenario
-from .standalone import parse_assignments
+from .standalone import parse_value
 
 SEED_PARAMETER = "plant.seed"
 STATUS_COLUMNS = ("status", "status_time", "error")
@@ -59,8 +59,7 @@ def parse_vary(assignments) -> dict:
         name, sep, text = assignment.partition("=")
         if not sep or not name.strip() or not text.strip():
             raise ValueError(f"--vary {assignment!r}: expected INSTANCE.PARAMETER=V1,V2,...")
-        varied[name.strip()] = [parse_assignments([f"{name}={v}"])[name.strip()]
-                                for v in text.split(",")]
+        varied[name.strip()] = [parse_value(name.strip(), v.strip()) for v in text.split(",")]
     if SEED_PARAMETER in varied:
         raise ValueError(f"--vary {SEED_PARAMETER}: the seeds are set with --seeds")
     return varied
