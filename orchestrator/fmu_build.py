@@ -53,6 +53,10 @@ def package_folder(package: str) -> Path:
     return Path(importlib.import_module(package).__file__).parent
 
 
+#: What an FMU with a scikit-fuzzy system needs (scikit-fuzzy 0.5 leaves out the last two).
+_FUZZY_REQUIREMENTS = ("numpy>=1.24", "scipy>=1.10", "scikit-fuzzy>=0.5", "networkx>=2.6",
+                       "packaging>=21")
+
 #: Every FMU the project builds, by model name.
 FMU_SOURCES = {
     source.model: source
@@ -61,12 +65,10 @@ FMU_SOURCES = {
                   ("fmi_slave_support", "model_parameters", "rigid_arm"), ("numpy>=1.24",)),
         FmuSource("Estimator", "estimator", "estimator_slave.py",
                   ("fmi_slave_support", "model_parameters", "rigid_arm", "fuzzy_inference"),
-                  ("numpy>=1.24", "scipy>=1.10", "scikit-fuzzy>=0.5", "networkx>=2.6",
-                   "packaging>=21")),
+                  _FUZZY_REQUIREMENTS),
         FmuSource("FuzzyController", "fuzzy_controller", "fuzzy_controller_slave.py",
                   ("fmi_slave_support", "model_parameters", "rigid_arm", "fuzzy_inference"),
-                  ("numpy>=1.24", "scipy>=1.10", "scikit-fuzzy>=0.5", "networkx>=2.6",
-                   "packaging>=21")),
+                  _FUZZY_REQUIREMENTS),
         FmuSource("SquareTrajectory", "square_trajectory", "square_trajectory_slave.py",
                   ("fmi_slave_support", "model_parameters"), ()),
     )
