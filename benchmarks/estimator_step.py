@@ -11,7 +11,7 @@ A measurement changes every step, as in a run.  Core alone:
 import argparse
 import math
 
-from estimator import OUTPUT_NAMES, FilterParameters, StateEstimator
+from flexible_robot_cosim.fmus.estimator import OUTPUT_NAMES, FilterParameters, StateEstimator
 from step_timing import STEP, per_step_us, report, time_fmu_step
 
 TARGET_US = 50.0

@@ -9,7 +9,7 @@ fmpy on the project's 2-core machine.
 
 import argparse
 
-from flexible_robot import OUTPUT_NAMES, FlexibleRobotPlant
+from flexible_robot_cosim.fmus.flexible_robot import OUTPUT_NAMES, FlexibleRobotPlant
 from step_timing import STEP, per_step_us, report, time_fmu_step
 
 TARGET_US = 40.0

@@ -16,11 +16,11 @@ from pathlib import Path
 import tempfile
 import time
 
-from estimator import FilterParameters, StateEstimator
-from flexible_robot import OUTPUT_NAMES as PLANT_OUTPUTS, FlexibleRobotPlant
-from fuzzy_controller import ControllerParameters, FuzzyController
-from orchestrator.scenario import list_scenarios, run_scenario
-from square_trajectory import SquarePath
+from flexible_robot_cosim.fmus.estimator import FilterParameters, StateEstimator
+from flexible_robot_cosim.fmus.flexible_robot import OUTPUT_NAMES as PLANT_OUTPUTS, FlexibleRobotPlant
+from flexible_robot_cosim.fmus.fuzzy_controller import ControllerParameters, FuzzyController
+from flexible_robot_cosim.orchestrator.master.scenario import list_scenarios, run_scenario
+from flexible_robot_cosim.fmus.square_trajectory import SquarePath
 
 TARGET_WALL_S, TARGET_RATIO = 6.0, 1.3
 STEP = 1e-3

@@ -16,7 +16,7 @@ import time
 import fmpy
 from fmpy.fmi2 import FMU2Slave, fmi2Real, fmi2True, fmi2ValueReference
 
-from orchestrator.fmu_build import FMU_SOURCES, build_fmu
+from flexible_robot_cosim.orchestrator.packaging.fmu_build import FMU_SOURCES, build_fmu
 
 STEP = 1e-3
 

@@ -12,7 +12,7 @@ from pathlib import Path
 import tempfile
 import time
 
-from orchestrator.sweep import run_sweep, sweep_tasks
+from flexible_robot_cosim.orchestrator.sweeps.sweep import run_sweep, sweep_tasks
 
 TARGET = 1.8
 

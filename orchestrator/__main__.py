@@ -1,4 +1,4 @@
-"""``python -m orchestrator`` is the ``cosim`` command."""
+"""``python -m flexible_robot_cosim.orchestrator`` is the ``cosim`` command."""
 
 import sys
 

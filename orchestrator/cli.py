@@ -7,16 +7,16 @@ from pathlib import Path
 import sys
 import traceback
 
-from .fmu_build import FMU_SOURCES, build_all
+from .packaging.fmu_build import FMU_SOURCES, build_all
 from .errors import ConfigurationError, CosimError
-from .export import export
-from .fmu_docs import variable_table
-from .report import SUMMARY_FILES, write_summary
-from .sweep import parse_vary, run_sweep, sweep_tasks
-from .sweep_report import write_sweep_summary
-from .scenario import RESULT_FILES, claim_output, list_scenarios, run_scenario
-from .ssp_package import pack_ssp
-from .standalone import StandaloneRunError, parse_assignments, simulate_alone
+from .packaging.export import export
+from .packaging.fmu_docs import variable_table
+from .reporting.report import SUMMARY_FILES, write_summary
+from .sweeps.sweep import parse_vary, run_sweep, sweep_tasks
+from .sweeps.sweep_report import write_sweep_summary
+from .master.scenario import RESULT_FILES, claim_output, list_scenarios, run_scenario
+from .ssp_io.package import pack_ssp
+from .master.standalone import StandaloneRunError, parse_assignments, simulate_alone
 
 DEFAULT_BUILD_DIR = Path("build")
 SSP_NAME = "FlexibleRobot.ssp"

@@ -6,8 +6,8 @@ import sys
 import numpy as np
 import pytest
 
-from orchestrator.cli import main
-from orchestrator.standalone import parse_assignments
+from flexible_robot_cosim.orchestrator.cli import main
+from flexible_robot_cosim.orchestrator.master.standalone import parse_assignments
 
 
 def test_parse_assignments_types_and_errors():
@@ -62,6 +62,6 @@ def test_simulate_refuses_an_unknown_variable(built_fmus, capsys):
 
 
 def test_help_lists_options_with_defaults():
-    result = subprocess.run([sys.executable, "-m", "orchestrator", "simulate", "--help"],
+    result = subprocess.run([sys.executable, "-m", "flexible_robot_cosim.orchestrator", "simulate", "--help"],
                             capture_output=True, text=True, check=True)
     assert "--stop-time" in result.stdout and "default: 10.0" in result.stdout

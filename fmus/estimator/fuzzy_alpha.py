@@ -9,7 +9,7 @@ is the single source of truth; :class:`FuzzyAlpha` evaluates it per step in clos
 
 from skfuzzy import control as ctrl
 
-from fuzzy_inference import TwoInputMamdani, triangular_variable
+from ..shared.fuzzy_inference import TwoInputMamdani, triangular_variable
 
 LEVELS = ("Z", "S", "M", "L")
 

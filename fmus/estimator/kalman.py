@@ -26,8 +26,8 @@ import math
 
 import numpy as np
 
-from model_parameters import finite, non_negative, parameter, positive
-from rigid_arm import START_ANGLES, RigidArm, RigidArmParameters
+from ..shared.model_parameters import finite, non_negative, parameter, positive
+from ..shared.rigid_arm import START_ANGLES, RigidArm, RigidArmParameters
 
 from . import symmetric4
 from .fuzzy_alpha import FuzzyAlpha

@@ -24,8 +24,8 @@ import math
 import numpy as np
 
 from .mode_shape import BETA_1, ModeShape
-from model_parameters import non_negative, parameter, positive
-from rigid_arm import RigidArmParameters
+from ..shared.model_parameters import non_negative, parameter, positive
+from ..shared.rigid_arm import RigidArmParameters
 
 
 @dataclass(frozen=True)

@@ -6,8 +6,8 @@ import math
 import numpy as np
 
 from .dynamics import ArmParameters, FlexibleArm
-from model_parameters import finite, non_negative, parameter
-from rigid_arm import START_ANGLES
+from ..shared.model_parameters import finite, non_negative, parameter
+from ..shared.rigid_arm import START_ANGLES
 
 #: Output order of :meth:`FlexibleRobotPlant.outputs` (the FMU's output variables).
 OUTPUT_NAMES = (

@@ -10,7 +10,7 @@ evaluates it per step in closed form.
 
 from skfuzzy import control as ctrl
 
-from fuzzy_inference import TwoInputMamdani, triangular_variable
+from ..shared.fuzzy_inference import TwoInputMamdani, triangular_variable
 
 DEFLECTION_SETS = {"N": (-5.0, -5.0, 0.0), "ZERO": (-2.5, 0.0, 2.5), "P": (0.0, 5.0, 5.0)}
 LAMBDA_SETS = {"ZERO": (0.0, 0.0, 0.5), "PM": (0.0, 0.5, 1.0), "PMAX": (0.5, 1.0, 1.0)}

@@ -9,7 +9,7 @@ holds the start corner after the fourth side (and before ``t_start``).
 from dataclasses import dataclass
 import math
 
-from model_parameters import finite, parameter, positive
+from ..shared.model_parameters import finite, parameter, positive
 
 #: Output order of :meth:`SquarePath.at` (the FMU's output variables).
 OUTPUT_NAMES = ("x_ref", "y_ref", "vx_ref", "vy_ref", "ax_ref", "ay_ref")

@@ -12,11 +12,11 @@ from typing import Callable
 
 import numpy as np
 
-from estimator import StateEstimator
-from flexible_robot import FlexibleRobotPlant
-from fuzzy_controller import ControllerParameters, FuzzyController
-from square_trajectory import SquarePath
-from orchestrator.fmu_build import FMU_SOURCES
+from flexible_robot_cosim.fmus.estimator import StateEstimator
+from flexible_robot_cosim.fmus.flexible_robot import FlexibleRobotPlant
+from flexible_robot_cosim.fmus.fuzzy_controller import ControllerParameters, FuzzyController
+from flexible_robot_cosim.fmus.square_trajectory import SquarePath
+from flexible_robot_cosim.orchestrator.packaging.fmu_build import FMU_SOURCES
 
 
 @dataclass(frozen=True)

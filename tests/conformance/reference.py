@@ -1,4 +1,4 @@
-"""Write and read the FMI Cross-Check pair ``<Model>_in.csv`` / ``<Model>_ref.csv``.
+"""Write the FMI Cross-Check pair ``<Model>_in.csv`` / ``<Model>_ref.csv``.
 
 Regenerate every pair (after a deliberate change of a core) with::
 
@@ -9,10 +9,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from orchestrator.fmu_build import FMU_SOURCES
+from flexible_robot_cosim.orchestrator.packaging.fmu_build import FMU_SOURCES
+
+from tests.clean_room.instance import input_and_output_names
 
 from .cases import CASES, ConformanceCase
-from tests.fmu_instance import description_and_folder
 
 #: Cross-check run: 0.8 s at the scenarios' 1 ms communication step (the square's case runs
 #: its reference over a corner by an offset of its own).
@@ -28,24 +29,9 @@ def _write(path, header, columns):
             stream.write(",".join(repr(float(v)) for v in row) + "\n")
 
 
-def read_csv(path):
-    """Header names and the float table of a cross-check CSV."""
-    with open(path, encoding="utf-8") as stream:
-        header = stream.readline().strip().split(",")
-    return header, np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
-
-
-def input_and_output_names(case: ConformanceCase, fmu):
-    """The FMU's input and output names, in the order of its model description."""
-    description, _ = description_and_folder(fmu)
-    inputs = [v.name for v in description.modelVariables if v.causality == "input"]
-    outputs = [v.name for v in description.modelVariables if v.causality == "output"]
-    return inputs, outputs
-
-
 def write_pair(case: ConformanceCase, fmu):
     """Compute the reference with the core alone and write both CSV files."""
-    inputs, outputs = input_and_output_names(case, fmu)
+    inputs, outputs = input_and_output_names(fmu)
     times = np.arange(STEPS + 1) * STEP
     table = case.make_inputs(times)
     _write(case.input_csv, ["time", *inputs], [times, table])
@@ -56,7 +42,7 @@ if __name__ == "__main__":
     import tempfile
     from pathlib import Path
 
-    from orchestrator.fmu_build import build_fmu
+    from flexible_robot_cosim.orchestrator.packaging.fmu_build import build_fmu
 
     with tempfile.TemporaryDirectory() as folder:
         for case in CASES:

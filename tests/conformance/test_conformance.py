@@ -1,29 +1,31 @@
 """Conformance of every FMU: description, life cycle, cross-check, isolation, bad input.
 
-The same checks run on each FMU listed in :mod:`tests.conformance.cases`.
+The same checks run on each FMU listed in :mod:`tests.conformance.cases`.  The model
+description is read here; every check that loads an FMU runs in the clean room, a process
+of its own in a venv where nothing of the project is importable (:mod:`tests.clean_room`).
 """
 
 from __future__ import annotations
 
-import math
+import shutil
+import subprocess
+import sys
 import zipfile
 from pathlib import Path
 
 import fmpy
 import numpy as np
 import pytest
-from fmpy.fmi1 import FMICallException
 from fmpy.validation import validate_fmu
 from lxml import etree
 
-from orchestrator.fmu_build import FMU_SOURCES, package_folder
-from orchestrator.fmu_docs import variable_table
-from tests.fmu_instance import open_instance
+from flexible_robot_cosim.orchestrator.packaging.fmu_build import (
+    ENTRY_SUFFIX, FMU_SOURCES, build_fmu, bundled_package, fmus_folder)
+from flexible_robot_cosim.orchestrator.packaging.fmu_docs import variable_table
+from tests.clean_room.checks import read_csv
+from tests.clean_room_venv import clean_environment
 
 from .cases import CASES
-from .reference import input_and_output_names, read_csv
-
-FMI2_STATUS_DISCARD, FMI2_STATUS_ERROR = 2, 3
 
 case_ids = [case.model for case in CASES]
 
@@ -88,57 +90,44 @@ def test_every_output_is_an_initial_unknown(fmu):
     assert {u.variable.name for u in description.initialUnknowns} == outputs
 
 
-def test_bundled_shared_packages_are_identical_to_the_source(case, fmu):
+def test_the_fmu_bundles_its_code_under_a_private_name_identical_to_the_source(case, fmu):
     source = FMU_SOURCES[case.model]
+    package = bundled_package(fmu)
+    assert package.startswith(f"_{source.package}_")
     with zipfile.ZipFile(fmu) as archive:
-        for package in (source.package, *source.shared):
-            for module in package_folder(package).glob("*.py"):
-                if module.name.endswith("_slave.py"):
-                    continue
-                bundled = archive.read(f"resources/{package}/{module.name}")
-                assert bundled == module.read_bytes(), f"{package}/{module.name}"
-        assert archive.read("resources/slavemodule.txt").decode() == Path(source.script).stem
+        names = archive.namelist()
+        bundled = {n.removeprefix(f"resources/{package}/") for n in names
+                   if n.startswith(f"resources/{package}/")}
+        assert bundled == set(source.bundled_files())
+        for name, module in source.bundled_files().items():
+            assert archive.read(f"resources/{package}/{name}") == module.read_bytes(), name
+        entry = archive.read(f"resources/{package}{ENTRY_SUFFIX}.py").decode()
+        assert f"from {package}.{source.package}.slave import {case.model}\n" in entry
         requirements = archive.read("resources/requirements.txt").decode().split()
         assert requirements == list(source.requirements)
+    # Nothing else of ours at the top of resources/ (pythonfmu adds its own package).
+    top = {n.split("/")[1] for n in names if n.startswith("resources/")}
+    assert top == {package, f"{package}{ENTRY_SUFFIX}.py", "requirements.txt", "slavemodule.txt",
+                   "pythonfmu"}
 
 
-def test_slave_module_names_are_unique_across_fmus():
-    stems = [Path(source.script).stem for source in FMU_SOURCES.values()]
-    packages = [source.package for source in FMU_SOURCES.values()]
-    assert len(set(stems)) == len(stems)
-    assert len(set(packages)) == len(packages)
-    assert not set(stems) & set(packages)
+def test_private_names_differ_between_fmus(built_fmus):
+    names = {bundled_package(fmu) for fmu in built_fmus.values()}
+    assert len(names) == len(FMU_SOURCES)
 
 
-def _drive(instance, case, fmu, inputs, sign=1.0):
-    """Cross-check order at each tₖ: set inputs(tₖ), read outputs(tₖ), step to tₖ₊₁."""
-    input_names, output_names = input_and_output_names(case, fmu)
-    in_vr, out_vr = instance.vr(input_names), instance.vr(output_names)
-    times = inputs[:, 0]
-    rows = []
-    for k in range(len(times)):
-        if in_vr:
-            instance.slave.setReal(in_vr, list(sign * inputs[k, 1:]))
-        rows.append(instance.slave.getReal(out_vr))
-        if k + 1 < len(times):
-            instance.slave.doStep(times[k], times[k + 1] - times[k])
-    return np.array(rows)
+def _spec(case, fmu, **extra):
+    """What a clean-room check needs to know of ``case``."""
+    return {"fmu": str(fmu), "input_csv": str(case.input_csv),
+            "reference_csv": str(case.reference_csv), "start_values": case.start_values,
+            "variant": case.variant, "seed_parameter": case.seed_parameter, **extra}
 
 
-def _run_cross_check(fmu, case, instance_name="cross_check", start_values=None):
-    _, inputs = read_csv(case.input_csv)
-    with open_instance(fmu, instance_name) as instance:
-        instance.initialize({**case.start_values, **(start_values or {})})
-        rows = _drive(instance, case, fmu, inputs)
-    return np.column_stack([inputs[:, 0], rows])
-
-
-def test_fmu_reproduces_the_cross_check_reference(case, fmu):
-    header, reference = read_csv(case.reference_csv)
-    _, output_names = input_and_output_names(case, fmu)
-    assert header == ["time", *output_names]
-    result = _run_cross_check(fmu, case)
-    np.testing.assert_allclose(result, reference, rtol=1e-10, atol=1e-10)
+@pytest.mark.parametrize("check", ["cross_check", "life_cycle", "simulate_with_fmpy",
+                                   "two_instances", "reset", "repeated_instances"])
+def test_fmu_in_the_clean_room(case, fmu, clean_room, check):
+    """See each check's docstring in tests/clean_room/checks.py."""
+    clean_room.check(check, **_spec(case, fmu))
 
 
 def test_reference_file_matches_the_core_called_directly(case):
@@ -148,73 +137,10 @@ def test_reference_file_matches_the_core_called_directly(case):
     np.testing.assert_allclose(outputs, reference[:, 1:], rtol=1e-10, atol=1e-10)
 
 
-def test_full_life_cycle_through_fmu2slave(case, fmu):
-    _, output_names = input_and_output_names(case, fmu)
-    _, inputs = read_csv(case.input_csv)
-    with open_instance(fmu, "life_cycle") as instance:
-        instance.slave.setupExperiment(startTime=0.0, stopTime=1.0)
-        instance.slave.enterInitializationMode()
-        initial = instance.get(output_names)
-        instance.slave.exitInitializationMode()
-        assert instance.get(output_names) == initial
-        values = _drive(instance, case, fmu, inputs[:101])[-1].tolist()
-        assert all(math.isfinite(v) for v in values)
-        assert values != initial
-    assert not [m for status, _, m in instance.log if status >= FMI2_STATUS_DISCARD]
-
-
-def test_simulate_fmu_runs_with_fmpy_defaults(case, fmu):
-    result = fmpy.simulate_fmu(str(fmu), stop_time=0.5, step_size=1e-3, output_interval=1e-3)
-    assert len(result) == 501
-    assert result["time"][-1] == pytest.approx(0.5)
-    _, output_names = input_and_output_names(case, fmu)
-    assert all(np.all(np.isfinite(result[name])) for name in output_names)
-
-
-def test_two_instances_in_one_process_stay_independent(case, fmu):
-    alone = _run_cross_check(fmu, case, "alone")
-    input_names, output_names = input_and_output_names(case, fmu)
-    _, inputs = read_csv(case.input_csv)
-    with open_instance(fmu, "first") as first, open_instance(fmu, "second") as second:
-        first.initialize(case.start_values)
-        second.initialize({**case.start_values, **case.variant})
-        in_vr, out_vr = first.vr(input_names), first.vr(output_names)
-        rows = []
-        for k in range(len(inputs)):
-            if in_vr:
-                second.slave.setReal(in_vr, list(-inputs[k, 1:]))
-                first.slave.setReal(in_vr, list(inputs[k, 1:]))
-            other = second.slave.getReal(out_vr)
-            rows.append(first.slave.getReal(out_vr))
-            if k + 1 < len(inputs):
-                h = inputs[k + 1, 0] - inputs[k, 0]
-                second.slave.doStep(inputs[k, 0], h)
-                first.slave.doStep(inputs[k, 0], h)
-    np.testing.assert_array_equal(np.array(rows), alone[:, 1:])
-    assert other != rows[-1]
-
-
-def test_reset_then_same_parameters_equals_a_fresh_instance(case, fmu):
-    fresh = _run_cross_check(fmu, case, "fresh")
-    _, inputs = read_csv(case.input_csv)
-    with open_instance(fmu, "reset") as instance:
-        instance.initialize({**case.start_values, **case.variant})
-        _drive(instance, case, fmu, inputs[:50], sign=-1.0)
-        instance.slave.reset()
-        instance.initialize(case.start_values)
-        rows = _drive(instance, case, fmu, inputs)
-    np.testing.assert_array_equal(rows, fresh[:, 1:])
-
-
 @pytest.mark.parametrize("case", [c for c in CASES if c.seed_parameter],
                          ids=lambda c: c.model)
-def test_same_seed_is_bit_identical_and_another_seed_differs(case, built_fmus):
-    fmu = built_fmus[case.model]
-    first = _run_cross_check(fmu, case, "seed_a", {case.seed_parameter: 5})
-    again = _run_cross_check(fmu, case, "seed_b", {case.seed_parameter: 5})
-    other = _run_cross_check(fmu, case, "seed_c", {case.seed_parameter: 6})
-    np.testing.assert_array_equal(first, again)
-    assert not np.array_equal(first, other)
+def test_same_seed_is_bit_identical_and_another_seed_differs(case, built_fmus, clean_room):
+    clean_room.check("seeds", **_spec(case, built_fmus[case.model]))
 
 
 BAD_PARAMETERS = [(c, name, value) for c in CASES for name, value in c.bad_parameters]
@@ -222,57 +148,63 @@ BAD_PARAMETERS = [(c, name, value) for c in CASES for name, value in c.bad_param
 
 @pytest.mark.parametrize("case, name, value", BAD_PARAMETERS,
                          ids=[f"{c.model}-{n}={v!r}" for c, n, v in BAD_PARAMETERS])
-def test_invalid_parameter_is_refused_naming_it_and_its_value(case, name, value, built_fmus):
-    """Logged as an error at initialisation; outputs NaN; every step discarded.
-
-    (pythonfmu cannot return fmi2Error from fmi2ExitInitializationMode without
-    corrupting the interpreter, see fmi_slave_support.slave.)
-    """
-    fmu = built_fmus[case.model]
-    _, output_names = input_and_output_names(case, fmu)
-    with open_instance(fmu, "bad_parameter") as instance:
-        instance.initialize({name: value})
-        errors = instance.messages(FMI2_STATUS_ERROR)
-        assert all(math.isnan(v) for v in instance.get(output_names))
-        for _ in range(2):
-            with pytest.raises(FMICallException) as raised:
-                instance.slave.doStep(0.0, 1e-3)
-            assert raised.value.status == FMI2_STATUS_DISCARD
-    assert f"bad_parameter: invalid parameter {name} = {value!r}" in errors
-    assert f"refused: invalid parameter {name} = {value!r}" in instance.messages(FMI2_STATUS_ERROR)
+def test_invalid_parameter_is_refused_naming_it_and_its_value(case, name, value, built_fmus,
+                                                              clean_room):
+    clean_room.check("bad_parameter", **_spec(case, built_fmus[case.model], name=name, value=value))
 
 
-def test_parameter_fixed_during_initialisation_mode_clears_the_refusal(case, fmu):
+def test_parameter_fixed_during_initialisation_mode_clears_the_refusal(case, fmu, clean_room):
     name, value = case.bad_parameters[0]
-    _, output_names = input_and_output_names(case, fmu)
-    with open_instance(fmu, "corrected") as instance:
-        instance.slave.setupExperiment(startTime=0.0)
-        instance.slave.enterInitializationMode()
-        instance.set({name: value})
-        assert all(math.isnan(v) for v in instance.get(output_names))
-        default = instance.variables[name].start
-        instance.set({name: type(value)(default)})
-        assert all(math.isfinite(v) for v in instance.get(output_names))
-        instance.slave.exitInitializationMode()
-        instance.slave.doStep(0.0, 1e-3)
+    clean_room.check("parameter_fixed_in_initialisation", **_spec(case, fmu, name=name, value=value))
 
 
 @pytest.mark.parametrize("bad_value", [float("nan"), float("inf"), float("-inf")])
-def test_non_finite_input_discards_the_step_naming_input_and_time(case, fmu, bad_value):
-    input_names, output_names = input_and_output_names(case, fmu)
-    _, inputs = read_csv(case.input_csv)
-    for position, name in enumerate(input_names):
-        with open_instance(fmu, "bad_input") as instance:
-            instance.initialize()
-            _drive(instance, case, fmu, inputs[:4])
-            good = inputs[3, 1 + position]
-            before = instance.get(output_names)
-            instance.set({name: bad_value})
-            with pytest.raises(FMICallException) as raised:
-                instance.slave.doStep(inputs[3, 0], 1e-3)
-            assert raised.value.status == FMI2_STATUS_DISCARD
-            instance.set({name: good})  # the state before the step is kept
-            assert instance.get(output_names) == before
-        message = instance.messages(FMI2_STATUS_ERROR)
-        assert f"input {name} = {bad_value!r}" in message
-        assert "t = 0.003 s" in message
+def test_non_finite_input_discards_the_step_naming_input_and_time(case, fmu, clean_room, bad_value):
+    clean_room.check("non_finite_input", **_spec(case, fmu, bad_value=bad_value))
+
+
+def _without(fmu: Path, member: str, destination: Path) -> Path:
+    """A copy of ``fmu`` with the archive member ``member`` left out."""
+    with zipfile.ZipFile(fmu) as source, zipfile.ZipFile(destination, "w") as target:
+        assert member in source.namelist()
+        for item in source.infolist():
+            if item.filename != member:
+                target.writestr(item, source.read(item))
+    return destination
+
+
+@pytest.mark.parametrize("module", ["shared/rigid_arm/kinematics.py", "flexible_robot/mode_shape.py"])
+def test_an_fmu_missing_a_bundled_module_fails_the_clean_room(built_fmus, clean_room, tmp_path,
+                                                               module):
+    """The mutation the clean room exists for: with the source importable, the missing module
+    would be taken from the source tree and every check would pass."""
+    fmu = built_fmus["FlexibleRobot"]
+    broken = _without(fmu, f"resources/{bundled_package(fmu)}/{module}",
+                      tmp_path / "FlexibleRobot.fmu")
+    case = next(c for c in CASES if c.model == "FlexibleRobot")
+    result = clean_room.run("cross_check", _spec(case, broken))
+    assert result.returncode != 0
+    assert "Failed to instantiate model" in result.stdout + result.stderr
+
+
+def test_the_clean_room_refuses_to_run_where_the_project_is_importable(built_fmus, clean_room):
+    """The harness's own guard: under this test process's interpreter it must refuse."""
+    result = subprocess.run([sys.executable, "-m", "clean_room", "cross_check",
+                             '{"fmu": ""}'], cwd=clean_room.harness_root, env=clean_environment(),
+                            capture_output=True, text=True)
+    assert result.returncode == 3 and "not a clean room: flexible_robot_cosim" in result.stdout
+
+
+def test_two_builds_of_one_fmu_side_by_side_each_behave_as_built(built_fmus, clean_room, tmp_path):
+    """A second SquareTrajectory built from a source copy whose square has half the side."""
+    root = tmp_path / "fmus"
+    shutil.copytree(fmus_folder(), root, ignore=shutil.ignore_patterns("__pycache__"))
+    square = root / "square_trajectory" / "square.py"
+    code = square.read_text(encoding="utf-8")
+    assert code.count("half = 0.5 * params.side") == 1
+    square.write_text(code.replace("half = 0.5 * params.side", "half = 0.25 * params.side"),
+                      encoding="utf-8")
+    halved = build_fmu(FMU_SOURCES["SquareTrajectory"], tmp_path / "halved", root=root)
+    original = built_fmus["SquareTrajectory"]
+    assert bundled_package(halved) != bundled_package(original)
+    clean_room.check("builds_side_by_side", fmus=[str(original), str(halved)])

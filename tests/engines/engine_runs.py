@@ -18,11 +18,11 @@ import tempfile
 
 import numpy as np
 
-from orchestrator.scenario import component_parameters, list_scenarios
-from orchestrator.ssp_package import extract_ssp
-from orchestrator.system_structure import read_ssd
-from tests.conformance.reference import read_csv
-from tests.fmu_instance import open_instance
+from flexible_robot_cosim.orchestrator.master.scenario import component_parameters, list_scenarios
+from flexible_robot_cosim.orchestrator.ssp_io.package import extract_ssp
+from flexible_robot_cosim.orchestrator.ssp_io.system_structure import read_ssd
+from tests.clean_room.checks import read_csv
+from tests.clean_room.instance import open_instance
 
 STEP = 1e-3
 STEP_NS = 1_000_000

@@ -11,7 +11,7 @@ ecospy = pytest.importorskip("ecospy", reason="ecospy is not installed")
 
 from ecospy import EcosSimulation, EcosSimulationStructure  # noqa: E402
 
-from orchestrator.scenario import run_scenario  # noqa: E402
+from flexible_robot_cosim.orchestrator.master.scenario import run_scenario  # noqa: E402
 from tests.conformance.cases import CASES  # noqa: E402
 
 from .engine_runs import (STEP, SYSTEM_VARIABLES, cross_check_table, fmpy_set_step_read,  # noqa: E402

@@ -6,7 +6,7 @@ import textwrap
 
 import pytest
 
-from orchestrator.cli import main
+from flexible_robot_cosim.orchestrator.cli import main
 
 pytest.importorskip("libcosimpy", reason="libcosimpy is not installed")
 

@@ -12,7 +12,7 @@ from libcosimpy.CosimManipulator import CosimManipulator  # noqa: E402
 from libcosimpy.CosimObserver import CosimObserver  # noqa: E402
 from libcosimpy.CosimSlave import CosimLocalSlave  # noqa: E402
 
-from orchestrator.scenario import run_scenario  # noqa: E402
+from flexible_robot_cosim.orchestrator.master.scenario import run_scenario  # noqa: E402
 from tests.conformance.cases import CASES  # noqa: E402
 
 from .engine_runs import (STEP_NS, SYSTEM_VARIABLES, align, cross_check_table,  # noqa: E402

@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 from skfuzzy import control as ctrl
 
-from estimator import FuzzyAlpha, alpha_control_system
-from estimator.fuzzy_alpha import LEVELS, TABLE_I
-from fuzzy_inference import TwoInputMamdani
+from flexible_robot_cosim.fmus.estimator import FuzzyAlpha, alpha_control_system
+from flexible_robot_cosim.fmus.estimator.fuzzy_alpha import LEVELS, TABLE_I
+from flexible_robot_cosim.fmus.shared.fuzzy_inference import TwoInputMamdani
 
 
 @pytest.mark.parametrize("alpha_max", [1.2, 1.5])

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from estimator import symmetric4
+from flexible_robot_cosim.fmus.estimator import symmetric4
 
 
 @pytest.fixture

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 from hypothesis import given, settings, strategies as st
 
-from flexible_robot import ArmParameters, FlexibleArm, ModeShape
-from flexible_robot.mode_shape import BETA_1
+from flexible_robot_cosim.fmus.flexible_robot import ArmParameters, FlexibleArm, ModeShape
+from flexible_robot_cosim.fmus.flexible_robot.mode_shape import BETA_1
 
 from . import independent_model
 

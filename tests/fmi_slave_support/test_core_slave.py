@@ -4,7 +4,7 @@ import math
 
 from pythonfmu.enums import Fmi2Status
 
-from fmi_slave_support import CoreSlave, ParameterError
+from flexible_robot_cosim.fmus.shared.fmi_slave_support import CoreSlave, ParameterError
 
 
 class _Core:

@@ -7,8 +7,8 @@ import pytest
 import skfuzzy as fuzz
 from skfuzzy import control as ctrl
 
-from fuzzy_inference import PiecewiseLinear, TwoInputMamdani
-from fuzzy_inference import mamdani
+from flexible_robot_cosim.fmus.shared.fuzzy_inference import PiecewiseLinear, TwoInputMamdani
+from flexible_robot_cosim.fmus.shared.fuzzy_inference import mamdani
 
 
 def test_piecewise_linear_keeps_the_vertices_and_interpolates_like_numpy():

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from orchestrator.errors import FmuDiscard
+from flexible_robot_cosim.orchestrator.errors import FmuDiscard
 
 
 class MockSlave:

@@ -10,10 +10,10 @@ import zipfile
 import pytest
 from hypothesis import given, settings, strategies as st
 
-from orchestrator.cli import main
-from orchestrator.ssp_package import SOURCE_FOLDER, SSD_NAME, pack_ssp
-from orchestrator.standalone import parse_assignments
-from orchestrator.system_structure import SystemStructureError, read_ssv
+from flexible_robot_cosim.orchestrator.cli import main
+from flexible_robot_cosim.orchestrator.ssp_io.package import SOURCE_FOLDER, SSD_NAME, pack_ssp
+from flexible_robot_cosim.orchestrator.master.standalone import parse_assignments
+from flexible_robot_cosim.orchestrator.ssp_io.system_structure import SystemStructureError, read_ssv
 
 
 def _run(package, out, *extra, stop="0.05"):
@@ -126,7 +126,7 @@ def test_a_divergent_run_keeps_every_step_before_it(ssp_package, tmp_path, capsy
 
 def test_sigint_stops_the_run_keeps_the_results_and_exits_130(ssp_package, tmp_path):
     out = tmp_path / "out"
-    process = subprocess.Popen([sys.executable, "-m", "orchestrator", "run", "baseline",
+    process = subprocess.Popen([sys.executable, "-m", "flexible_robot_cosim.orchestrator", "run", "baseline",
                                 "--ssp", str(ssp_package), "--out", str(out)],
                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     csv = out / "baseline" / "results.csv"
@@ -163,7 +163,7 @@ def test_a_second_run_into_the_same_folder_needs_force(ssp_package, tmp_path, ca
 
 def test_an_internal_error_is_one_paragraph_and_debug_shows_the_traceback(ssp_package,
                                                                            monkeypatch, capsys):
-    import orchestrator.cli as cli
+    import flexible_robot_cosim.orchestrator.cli as cli
 
     def broken(package):
         raise KeyError("surprise")

@@ -5,9 +5,9 @@ import json
 import numpy as np
 import pytest
 
-from orchestrator.cli import main
-from orchestrator.metrics import tracking_error
-from orchestrator.scenario import run_scenario
+from flexible_robot_cosim.orchestrator.cli import main
+from flexible_robot_cosim.orchestrator.reporting.metrics import tracking_error
+from flexible_robot_cosim.orchestrator.master.scenario import run_scenario
 
 from .test_ssp import SCENARIOS
 

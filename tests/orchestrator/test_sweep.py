@@ -5,10 +5,10 @@ import pytest
 
 pytest.importorskip("dask.distributed", reason="dask[distributed] is not installed")
 
-from orchestrator.metrics import METRIC_NAMES  # noqa: E402
-from orchestrator.scenario import simulate_scenario  # noqa: E402
-from orchestrator.sweep import parse_vary, run_sweep, sweep_tasks  # noqa: E402
-from orchestrator.sweep_report import claims, paired_difference, write_sweep_summary  # noqa: E402
+from flexible_robot_cosim.orchestrator.reporting.metrics import METRIC_NAMES  # noqa: E402
+from flexible_robot_cosim.orchestrator.master.scenario import simulate_scenario  # noqa: E402
+from flexible_robot_cosim.orchestrator.sweeps.sweep import parse_vary, run_sweep, sweep_tasks  # noqa: E402
+from flexible_robot_cosim.orchestrator.sweeps.sweep_report import claims, paired_difference, write_sweep_summary  # noqa: E402
 
 STOP = 0.3
 TIMING = {"wall_time", "real_time_factor"}

@@ -5,8 +5,8 @@ import math
 import numpy as np
 from hypothesis import given, settings, strategies as st
 
-from flexible_robot import ArmParameters, FlexibleArm
-from rigid_arm import RigidArm, RigidArmParameters
+from flexible_robot_cosim.fmus.flexible_robot import ArmParameters, FlexibleArm
+from flexible_robot_cosim.fmus.shared.rigid_arm import RigidArm, RigidArmParameters
 
 masses = st.floats(0.0, 5.0)
 

@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from square_trajectory import SquareParameters, SquarePath
-from tests.fmu_instance import open_instance
+from flexible_robot_cosim.fmus.square_trajectory import SquareParameters, SquarePath
+from tests.clean_room.instance import open_instance
 
 CORNERS = [(6.3, -6.3), (6.3, 6.3), (-6.3, 6.3), (-6.3, -6.3), (6.3, -6.3)]
 

@@ -6,13 +6,14 @@ Layout of the package: ``SystemStructure.ssd`` at the root, the FMUs under ``res
 
 from __future__ import annotations
 
+import importlib.resources
 from pathlib import Path
 import zipfile
 
 from .system_structure import SystemStructureError, read_ssd
 
-#: The source tree's system structure and scenarios (``ssp/`` beside ``orchestrator/``).
-SOURCE_FOLDER = Path(__file__).resolve().parent.parent / "ssp"
+#: The system structure and scenarios shipped with the project (package data).
+SOURCE_FOLDER = Path(str(importlib.resources.files("flexible_robot_cosim.ssp")))
 SSD_NAME = "FlexibleRobot.ssd"
 
 

@@ -10,14 +10,14 @@ import tempfile
 import time as clock
 import zipfile
 
-from .errors import ConfigurationError, CosimError, FmuDiscard
+from ..errors import ConfigurationError, CosimError, FmuDiscard
 from .execution import COMPLETED, FAILED, INTERRUPTED, Execution
 from .fmu_slave import FmuSlave
-from .metrics import compute_metrics
-from .observers import CsvRecorder, MemoryRecorder, ProgressBar
-from .plots import PLOT_FILES, plot_run
-from .ssp_package import extract_ssp
-from .system_structure import read_ssd, read_ssv
+from ..reporting.metrics import compute_metrics
+from ..reporting.observers import CsvRecorder, MemoryRecorder, ProgressBar
+from ..reporting.plots import PLOT_FILES, plot_run
+from ..ssp_io.package import extract_ssp
+from ..ssp_io.system_structure import read_ssd, read_ssv
 
 DIVERGED = "diverged"
 #: What a run writes into its folder (a rerun refuses to mix with them without ``force``).

@@ -1,7 +1,7 @@
 """FMI 2.0 co-simulation slave ``SquareTrajectory``: MODEL.md §2's reference as outputs of time."""
 
-from fmi_slave_support import CoreSlave
-from square_trajectory.square import SquareParameters, SquarePath
+from ..shared.fmi_slave_support import CoreSlave
+from .square import SquareParameters, SquarePath
 
 _OUTPUTS = {
     "x_ref": ("m", "Reference x of the end effector"),

@@ -18,10 +18,10 @@ import tempfile
 
 from tqdm import tqdm
 
-from .errors import ConfigurationError
-from .metrics import METRIC_NAMES
-from .scenario import simulate_scenario
-from .standalone import parse_value
+from ..errors import ConfigurationError
+from ..reporting.metrics import METRIC_NAMES
+from ..master.scenario import simulate_scenario
+from ..master.standalone import parse_value
 
 SEED_PARAMETER = "plant.seed"
 STATUS_COLUMNS = ("status", "status_time", "error")

@@ -1,8 +1,8 @@
 """FMI 2.0 co-simulation slave ``FlexibleRobot``: maps MODEL.md §1's variables onto the core."""
 
-from fmi_slave_support import CoreSlave
-from flexible_robot.dynamics import ArmParameters
-from flexible_robot.plant import (FlexibleRobotPlant, InitialState, IntegrationSettings,
+from ..shared.fmi_slave_support import CoreSlave
+from .dynamics import ArmParameters
+from .plant import (FlexibleRobotPlant, InitialState, IntegrationSettings,
                                   NoiseParameters)
 
 _PARAMETER_GROUPS = (ArmParameters, NoiseParameters, InitialState, IntegrationSettings)

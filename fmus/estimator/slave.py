@@ -1,8 +1,8 @@
 """FMI 2.0 co-simulation slave ``Estimator``: maps MODEL.md §3's variables onto the core."""
 
-from fmi_slave_support import CoreSlave
-from estimator.kalman import FilterParameters, PriorEstimate, StateEstimator
-from rigid_arm import RigidArmParameters
+from ..shared.fmi_slave_support import CoreSlave
+from .kalman import FilterParameters, PriorEstimate, StateEstimator
+from ..shared.rigid_arm import RigidArmParameters
 
 _PARAMETER_GROUPS = (FilterParameters, RigidArmParameters, PriorEstimate)
 _MEASUREMENTS = {

@@ -11,7 +11,7 @@ import signal
 import threading
 
 from .algorithm import ALGORITHMS, Wiring, initial_exchange
-from .errors import ConfigurationError
+from ..errors import ConfigurationError
 
 COMPLETED, INTERRUPTED, FAILED = "completed", "interrupted", "failed"
 

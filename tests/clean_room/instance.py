@@ -1,8 +1,8 @@
-"""A small context manager around ``fmpy.fmi2.FMU2Slave`` for the tests.
+"""A small context manager around ``fmpy.fmi2.FMU2Slave``, independent of the project.
 
 It instantiates with logging on (pythonfmu drops every message otherwise), keeps the
 FMU's log messages, resolves variable names to value references and always frees the
-instance.
+instance.  It imports nothing of the project, so it also serves the clean room.
 """
 
 from __future__ import annotations
@@ -12,9 +12,8 @@ from pathlib import Path
 
 import fmpy
 from fmpy.fmi1 import FMICallException
-from fmpy.fmi2 import FMU2Slave
-
-from orchestrator.fmu_slave import logging_callbacks, typed_accessor
+from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
+                       fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, calloc, free)
 
 FMI2_STATUS_FATAL = 4
 
@@ -22,15 +21,26 @@ _extracted: dict[Path, tuple] = {}
 
 
 def description_and_folder(fmu: Path):
-    """Model description and extraction folder of ``fmu`` (extracted once per session)."""
+    """Model description and extraction folder of ``fmu`` (extracted once per process)."""
     fmu = Path(fmu)
     if fmu not in _extracted:
         _extracted[fmu] = (fmpy.read_model_description(str(fmu)), fmpy.extract(str(fmu)))
     return _extracted[fmu]
 
 
+def input_and_output_names(fmu):
+    """The FMU's input and output names, in the order of its model description."""
+    description, _ = description_and_folder(fmu)
+    inputs = [v.name for v in description.modelVariables if v.causality == "input"]
+    outputs = [v.name for v in description.modelVariables if v.causality == "output"]
+    return inputs, outputs
+
+
 class Instance:
-    """One instantiated FMU with name-based access and its captured log."""
+    """One instantiated FMU with name-based access and its captured log.
+
+    ``log`` holds ``(status, category, message)`` of every message the FMU sent.
+    """
 
     def __init__(self, fmu: Path, instance_name: str):
         self.description, folder = description_and_folder(fmu)
@@ -40,7 +50,14 @@ class Instance:
                                modelIdentifier=self.description.coSimulation.modelIdentifier,
                                instanceName=instance_name)
 
-        self._callbacks = logging_callbacks(lambda *entry: self.log.append(entry))
+        def logger(environment, instance, status, category, message):
+            self.log.append((status, (category or b"").decode("utf-8", "replace"),
+                             message.decode("utf-8", "replace")))
+
+        self._callbacks = fmi2CallbackFunctions()  # owns the C callbacks while the instance lives
+        self._callbacks.logger = fmi2CallbackLoggerTYPE(logger)
+        self._callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+        self._callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
         self.slave.instantiate(callbacks=self._callbacks, loggingOn=True)
 
     def vr(self, names):
@@ -50,7 +67,8 @@ class Instance:
     def set(self, values: dict):
         """Set variables by name, each with the setter of its type."""
         for name, value in values.items():
-            typed_accessor(self.slave, "set", self.variables[name].type)(self.vr([name]), [value])
+            setter = getattr(self.slave, f"set{self.variables[name].type}")
+            setter(self.vr([name]), [value])
 
     def get(self, names) -> list[float]:
         """Real values of ``names`` in one call."""

@@ -14,7 +14,7 @@ import math
 
 import numpy as np
 
-from model_parameters import non_negative, parameter, positive
+from ..model_parameters import non_negative, parameter, positive
 
 
 #: Joint angles [rad] that put the tip at the square's start corner (6.3, −6.3) with

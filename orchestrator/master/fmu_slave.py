@@ -19,7 +19,7 @@ from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFr
                        fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, fmi2Real, fmi2True,
                        fmi2ValueReference, calloc, free)
 
-from .errors import ConfigurationError, FmuDiscard, FmuFailure, ParametersRefused
+from ..errors import ConfigurationError, FmuDiscard, FmuFailure, ParametersRefused
 
 FMI2_WARNING, FMI2_DISCARD, FMI2_ERROR, FMI2_FATAL = 1, 2, 3, 4
 

@@ -1,8 +1,8 @@
 """FMI 2.0 co-simulation slave ``FuzzyController``: maps MODEL.md §4's variables onto the core."""
 
-from fmi_slave_support import CoreSlave
-from fuzzy_controller.control_law import INPUT_NAMES, ControllerParameters, FuzzyController as Law
-from rigid_arm import RigidArmParameters
+from ..shared.fmi_slave_support import CoreSlave
+from .control_law import INPUT_NAMES, ControllerParameters, FuzzyController as Law
+from ..shared.rigid_arm import RigidArmParameters
 
 _INPUTS = {
     "x_ref": ("m", "Reference x of the end effector"),

@@ -21,7 +21,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
-from .metrics import METRIC_NAMES  # noqa: E402
+from ..reporting.metrics import METRIC_NAMES  # noqa: E402
 
 COMPARED = [m for m in METRIC_NAMES if m not in ("simulated_time", "wall_time", "real_time_factor")]
 #: "FLS+EKF ≈ FLS+FLAEKF": the difference's interval within ± this share of their mean RMS error.

@@ -16,7 +16,7 @@ import zipfile
 from pathlib import Path
 
 from .fmu_build import FMU_SOURCES
-from .ssp_package import SOURCE_FOLDER
+from ..ssp_io.package import SOURCE_FOLDER
 
 
 def python_environment() -> dict:

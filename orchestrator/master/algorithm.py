@@ -23,7 +23,7 @@ for None), ``get_outputs()`` and ``do_step(t, h)``: :class:`orchestrator.fmu_sla
 
 from __future__ import annotations
 
-from .errors import AlgebraicLoopError, ConfigurationError
+from ..errors import AlgebraicLoopError, ConfigurationError
 
 
 def _feedthrough_inputs(slave) -> set:

@@ -1,0 +1,1 @@
+"""The master: fmpy slaves, the co-simulation algorithms, the execution, scenario runs."""

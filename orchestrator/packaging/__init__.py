@@ -1,0 +1,1 @@
+"""Building the FMUs, documenting their variables, exporting them for other tools."""

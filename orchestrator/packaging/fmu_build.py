@@ -1,0 +1,216 @@
+"""Build the project's FMUs with pythonfmu, each carrying its own code under a private name.
+
+pythonfmu puts an FMU's ``resources/`` on ``sys.path`` and imports its entry module by
+name, and Python caches modules by name: a module of the same name already imported in the
+importing process (the project's own source, another FMU's copy, a host package) would
+silently stand in for the bundled one.  So every FMU bundles its code as a *private
+package* whose name carries the model and a hash of everything bundled::
+
+    resources/
+        slavemodule.txt                 -> _flexible_robot_3fa9c2d18e07_entry
+        _flexible_robot_3fa9c2d18e07_entry.py   (imports the slave class)
+        _flexible_robot_3fa9c2d18e07/   (a copy of the needed part of flexible_robot_cosim.fmus)
+            __init__.py
+            flexible_robot/...          (the FMU's core and its slave module)
+            shared/__init__.py
+            shared/rigid_arm/...        (each shared package it uses)
+        requirements.txt
+
+The modules import each other relatively, so the copy runs exactly as the source tree
+does; no two FMUs, no two different builds of one FMU and no host package share a module
+in one process.  The FMU also carries its README as ``documentation/index.html``.
+"""
+
+from __future__ import annotations
+
+from contextlib import contextmanager
+from dataclasses import dataclass
+import hashlib
+import html
+import importlib.resources
+from pathlib import Path
+import shutil
+import sys
+import tempfile
+import zipfile
+
+from pythonfmu.builder import FmuBuilder
+
+#: The package whose subtree the FMUs bundle.
+FMUS_PACKAGE = "flexible_robot_cosim.fmus"
+
+
+def fmus_folder() -> Path:
+    """The installed (or checked-out) folder of :data:`FMUS_PACKAGE`."""
+    return Path(str(importlib.resources.files(FMUS_PACKAGE)))
+
+
+@dataclass(frozen=True)
+class FmuSource:
+    """Where an FMU's code lives and what it needs at run time.
+
+    Attributes
+    ----------
+    model : str
+        Model name: the slave class (defined in ``<package>/slave.py``) and the FMU's file name.
+    package : str
+        The FMU's own subpackage of :data:`FMUS_PACKAGE` (core, slave module, README and
+        cross-check pair).
+    shared : tuple of str
+        Subpackages of ``FMUS_PACKAGE.shared`` bundled beside it.
+    requirements : tuple of str
+        Lines of the FMU's ``resources/requirements.txt``.
+    """
+
+    model: str
+    package: str
+    shared: tuple[str, ...]
+    requirements: tuple[str, ...]
+
+    @property
+    def folder(self) -> Path:
+        """The FMU's source folder."""
+        return fmus_folder() / self.package
+
+    def bundled_files(self, root: Path | None = None) -> dict[str, Path]:
+        """Every module the FMU bundles: ``{path inside the private package: source file}``.
+
+        Parameters
+        ----------
+        root : Path, optional
+            A folder laid out as :data:`FMUS_PACKAGE` to build from (default: the installed one).
+        """
+        root = fmus_folder() if root is None else Path(root)
+        files = {"__init__.py": root / "__init__.py", "shared/__init__.py": root / "shared" / "__init__.py"}
+        for subpackage in (self.package, *(f"shared/{name}" for name in self.shared)):
+            for module in sorted((root / subpackage).glob("*.py")):
+                files[f"{subpackage}/{module.name}"] = module
+        return files
+
+
+#: What an FMU with a scikit-fuzzy system needs (scikit-fuzzy 0.5 leaves out the last two).
+_FUZZY_REQUIREMENTS = ("numpy>=1.24", "scipy>=1.10", "scikit-fuzzy>=0.5", "networkx>=2.6",
+                       "packaging>=21")
+
+#: Every FMU the project builds, by model name.
+FMU_SOURCES = {
+    source.model: source
+    for source in (
+        FmuSource("FlexibleRobot", "flexible_robot",
+                  ("fmi_slave_support", "model_parameters", "rigid_arm"), ("numpy>=1.24",)),
+        FmuSource("Estimator", "estimator",
+                  ("fmi_slave_support", "model_parameters", "rigid_arm", "fuzzy_inference"),
+                  _FUZZY_REQUIREMENTS),
+        FmuSource("FuzzyController", "fuzzy_controller",
+                  ("fmi_slave_support", "model_parameters", "rigid_arm", "fuzzy_inference"),
+                  _FUZZY_REQUIREMENTS),
+        FmuSource("SquareTrajectory", "square_trajectory",
+                  ("fmi_slave_support", "model_parameters"), ()),
+    )
+}
+
+#: Suffix of the entry module beside the private package (``slavemodule.txt`` names it).
+ENTRY_SUFFIX = "_entry"
+
+#: The entry module: the slave class, imported from the private package.
+_ENTRY_MODULE = '''"""pythonfmu's entry module of this {model} build: the slave class of the bundled package."""
+
+from {package}.{subpackage}.slave import {model}
+
+# pythonfmu 0.7 (findClass in PySlaveInstance.cpp) executes this file again in this module's
+# namespace at every fmi2Instantiate, then releases a reference to that namespace which it
+# never owned (Py_DECREF of PyModule_GetDict's borrowed result): a module holding no
+# function would lose its namespace at the first instance.  Each execution keeps one
+# reference here, so the namespace outlives any number of instances.
+globals().setdefault("_namespace_references", []).append(globals())
+'''
+
+
+def private_package_name(source: FmuSource, files: dict[str, Path], requirements: str) -> str:
+    """``_<package>_<hash>``: the FMU's package name, unique to its model and content."""
+    digest = hashlib.sha256(source.model.encode())
+    for name in sorted(files):
+        digest.update(f"\0{name}\0".encode())
+        digest.update(files[name].read_bytes())
+    digest.update(requirements.encode())
+    return f"_{source.package}_{digest.hexdigest()[:12]}"
+
+
+def bundled_package(fmu: Path) -> str:
+    """The private package name a built FMU carries (read from its ``slavemodule.txt``)."""
+    with zipfile.ZipFile(fmu) as archive:
+        entry = archive.read("resources/slavemodule.txt").decode().strip()
+    return entry.removesuffix(ENTRY_SUFFIX)
+
+
+def _documentation(source: FmuSource, destination: Path) -> Path:
+    readme = source.folder / "README.md"
+    folder = destination / "documentation"
+    folder.mkdir()
+    text = readme.read_text(encoding="utf-8") if readme.exists() else source.model
+    (folder / "index.html").write_text(
+        f"<!DOCTYPE html>\n<html><head><meta charset=\"utf-8\"><title>{source.model}</title></head>"
+        f"<body><pre>{html.escape(text)}</pre></body></html>\n", encoding="utf-8")
+    return folder
+
+
+@contextmanager
+def _imports_undone(package: str, entry: str):
+    """Forget, afterwards, what pythonfmu's builder imported and put on ``sys.path``.
+
+    The builder imports the entry module in this process to write the model description;
+    left cached, that staging copy would stand in for the built FMU if this process later
+    loaded it.
+    """
+    path = list(sys.path)
+    try:
+        yield
+    finally:
+        sys.path[:] = path
+        for name in [n for n in sys.modules
+                     if n == entry or n == package or n.startswith(package + ".")]:
+            del sys.modules[name]
+
+
+def build_fmu(source: FmuSource, destination: Path, root: Path | None = None) -> Path:
+    """Build one FMU into ``destination/<model>.fmu`` and return its path.
+
+    Parameters
+    ----------
+    source : FmuSource
+        What to build.
+    destination : Path
+        Folder of the FMU (created if missing).
+    root : Path, optional
+        A folder laid out as :data:`FMUS_PACKAGE` to take the code from (default: the
+        installed package); READMEs always come from the installed package.
+    """
+    destination.mkdir(parents=True, exist_ok=True)
+    files = source.bundled_files(root)
+    requirements_text = "\n".join(source.requirements) + "\n"
+    package = private_package_name(source, files, requirements_text)
+    entry = package + ENTRY_SUFFIX
+    with tempfile.TemporaryDirectory(prefix=f"build_{source.model}_") as staging_name:
+        staging = Path(staging_name)
+        for name, module in files.items():
+            (staging / package / name).parent.mkdir(parents=True, exist_ok=True)
+            shutil.copy2(module, staging / package / name)
+        script = staging / f"{entry}.py"
+        script.write_text(_ENTRY_MODULE.format(model=source.model, package=package,
+                                               subpackage=source.package), encoding="utf-8")
+        requirements = staging / "requirements.txt"
+        requirements.write_text(requirements_text, encoding="utf-8")
+        with _imports_undone(package, entry):
+            return Path(FmuBuilder.build_FMU(
+                script, dest=destination / f"{source.model}.fmu",
+                project_files=[staging / package, requirements],
+                documentation_folder=_documentation(source, staging)))
+
+
+def build_all(destination: Path, models=None) -> list[Path]:
+    """Build every FMU (or those named in ``models``) into ``destination``."""
+    names = list(FMU_SOURCES) if models is None else list(models)
+    unknown = [name for name in names if name not in FMU_SOURCES]
+    if unknown:
+        raise ValueError(f"unknown FMU {', '.join(unknown)}; known: {', '.join(FMU_SOURCES)}")
+    return [build_fmu(FMU_SOURCES[name], destination) for name in names]

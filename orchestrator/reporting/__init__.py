@@ -1,0 +1,1 @@
+"""Recording a run (observers), its metrics, plots and the scenario summary."""

@@ -1,0 +1,1 @@
+"""Reading the system structure (SSD) and parameter sets (SSV); packing the SSP."""

@@ -1,0 +1,1 @@
+"""Monte Carlo and parameter sweeps on Dask, and their paired statistics."""

@@ -1,0 +1,1 @@
+"""The system structure ``FlexibleRobot.ssd`` and the scenarios ``scenarios/<id>.ssv``, as data."""
