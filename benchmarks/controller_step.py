@@ -10,7 +10,8 @@ computed.  Core alone: ``FuzzyController.outputs`` plus ``step``.  Target: ≤ 3
 import argparse
 import math
 
-from flexible_robot_cosim.fmus.fuzzy_controller import INPUT_NAMES, OUTPUT_NAMES, ControllerParameters, FuzzyController
+from flexible_robot_cosim.fmus.fuzzy_controller import (INPUT_NAMES, OUTPUT_NAMES,
+                                                        ControllerParameters, FuzzyController)
 from step_timing import STEP, per_step_us, report, time_fmu_step
 
 TARGET_US = 30.0

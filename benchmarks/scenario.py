@@ -17,7 +17,8 @@ import tempfile
 import time
 
 from flexible_robot_cosim.fmus.estimator import FilterParameters, StateEstimator
-from flexible_robot_cosim.fmus.flexible_robot import OUTPUT_NAMES as PLANT_OUTPUTS, FlexibleRobotPlant
+from flexible_robot_cosim.fmus.flexible_robot import (OUTPUT_NAMES as PLANT_OUTPUTS,
+                                                      FlexibleRobotPlant)
 from flexible_robot_cosim.fmus.fuzzy_controller import ControllerParameters, FuzzyController
 from flexible_robot_cosim.orchestrator.master.scenario import list_scenarios, run_scenario
 from flexible_robot_cosim.fmus.square_trajectory import SquarePath

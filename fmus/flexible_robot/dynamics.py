@@ -33,7 +33,7 @@ class ArmParameters(RigidArmParameters):
     """Physical parameters of the flexible arm; defaults are those of MODEL.md §1 (SI units).
 
     The mass geometry (``L1, L2, rho1, rho2, Ja1, Ja2, mh2, mp``) is inherited from
-    :class:`rigid_arm.RigidArmParameters`; the flexible arm adds:
+    :class:`~flexible_robot_cosim.fmus.shared.rigid_arm.RigidArmParameters`; the flexible arm adds:
 
     Attributes
     ----------

@@ -2,8 +2,7 @@
 
 from ..shared.fmi_slave_support import CoreSlave
 from .dynamics import ArmParameters
-from .plant import (FlexibleRobotPlant, InitialState, IntegrationSettings,
-                                  NoiseParameters)
+from .plant import FlexibleRobotPlant, InitialState, IntegrationSettings, NoiseParameters
 
 _PARAMETER_GROUPS = (ArmParameters, NoiseParameters, InitialState, IntegrationSettings)
 _OUTPUTS = {

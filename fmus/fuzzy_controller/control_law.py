@@ -21,7 +21,8 @@ import numpy as np
 from scipy.linalg import solve_continuous_are
 
 from ..shared.model_parameters import non_negative, parameter, positive
-from ..shared.rigid_arm import START_ANGLES, PlanarKinematics, RigidArm, RigidArmParameters, wrap_angle
+from ..shared.rigid_arm import (START_ANGLES, PlanarKinematics, RigidArm, RigidArmParameters,
+                                wrap_angle)
 
 from .vibration_fls import VibrationFLS
 

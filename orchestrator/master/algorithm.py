@@ -18,7 +18,7 @@ tₖ₊₁.  Two orderings:
 A slave is anything with ``name``, ``input_names``, ``output_names``,
 ``output_dependencies`` (output → inputs it depends on, None for all), ``inputs`` (a
 mutable sequence the algorithm fills), ``set_inputs(indices)`` (send those inputs, all
-for None), ``get_outputs()`` and ``do_step(t, h)``: :class:`orchestrator.fmu_slave.FmuSlave`, or a mock in the tests.
+for None), ``get_outputs()`` and ``do_step(t, h)``: :class:`.fmu_slave.FmuSlave`, or a mock in the tests.
 """
 
 from __future__ import annotations

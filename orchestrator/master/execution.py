@@ -70,7 +70,7 @@ class Execution:
     algorithm : str
         ``"gauss-seidel"`` or ``"jacobi"``.
     observers : list
-        See :mod:`orchestrator.observers`.
+        See :mod:`flexible_robot_cosim.orchestrator.reporting.observers`.
     """
 
     def __init__(self, slaves, connections, start_time, stop_time, step,

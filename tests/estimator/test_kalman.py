@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 from scipy.stats import chi2
 
-from flexible_robot_cosim.fmus.estimator import (MODE_EKF, MODE_FLAEKF, MODE_NONE, OUTPUT_NAMES, FilterParameters,
-                       PriorEstimate, StateEstimator)
+from flexible_robot_cosim.fmus.estimator import (MODE_EKF, MODE_FLAEKF, MODE_NONE, OUTPUT_NAMES,
+                                                 FilterParameters, PriorEstimate, StateEstimator)
 from flexible_robot_cosim.fmus.shared.rigid_arm import RigidArm, RigidArmParameters
 
 H = 1e-3

@@ -6,8 +6,9 @@ import math
 import numpy as np
 import pytest
 
-from flexible_robot_cosim.fmus.flexible_robot import (FlexibleRobotPlant, NoiseParameters, OUTPUT_NAMES,
-                            PlantDivergedError, ArmParameters)
+from flexible_robot_cosim.fmus.flexible_robot import (FlexibleRobotPlant, NoiseParameters,
+                                                      OUTPUT_NAMES, PlantDivergedError,
+                                                      ArmParameters)
 from tests.clean_room.instance import open_instance
 
 from . import independent_model

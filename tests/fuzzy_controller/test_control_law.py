@@ -7,9 +7,10 @@ import numpy as np
 import pytest
 from hypothesis import given, settings, strategies as st
 
-from flexible_robot_cosim.fmus.fuzzy_controller import (LAW_JOINT_PID, ControllerParameters, FuzzyController, VibrationFLS,
-                              lqr_gain)
-from flexible_robot_cosim.fmus.shared.rigid_arm import PlanarKinematics, RigidArm, RigidArmParameters, wrap_angle
+from flexible_robot_cosim.fmus.fuzzy_controller import (LAW_JOINT_PID, ControllerParameters,
+                                                        FuzzyController, VibrationFLS, lqr_gain)
+from flexible_robot_cosim.fmus.shared.rigid_arm import (PlanarKinematics, RigidArm,
+                                                        RigidArmParameters, wrap_angle)
 
 L1 = L2 = 4.5
 angles = st.floats(-math.pi, math.pi)

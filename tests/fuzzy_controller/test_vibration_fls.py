@@ -4,7 +4,8 @@ import numpy as np
 import pytest
 from skfuzzy import control as ctrl
 
-from flexible_robot_cosim.fmus.fuzzy_controller import TABLE_II, VibrationFLS, vibration_control_system
+from flexible_robot_cosim.fmus.fuzzy_controller import (TABLE_II, VibrationFLS,
+                                                        vibration_control_system)
 
 
 @pytest.fixture(scope="module")

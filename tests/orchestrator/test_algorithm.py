@@ -2,9 +2,12 @@
 
 import pytest
 
-from flexible_robot_cosim.orchestrator.master.algorithm import GaussSeidel, Wiring, initial_exchange
-from flexible_robot_cosim.orchestrator.errors import AlgebraicLoopError, ConfigurationError, FmuDiscard
-from flexible_robot_cosim.orchestrator.master.execution import COMPLETED, FAILED, Execution, step_count
+from flexible_robot_cosim.orchestrator.master.algorithm import (
+    GaussSeidel, Wiring, initial_exchange)
+from flexible_robot_cosim.orchestrator.errors import (AlgebraicLoopError, ConfigurationError,
+                                                      FmuDiscard)
+from flexible_robot_cosim.orchestrator.master.execution import (
+    COMPLETED, FAILED, Execution, step_count)
 from flexible_robot_cosim.orchestrator.reporting.observers import CsvRecorder, MemoryRecorder
 from flexible_robot_cosim.orchestrator.ssp_io.system_structure import Connection
 

@@ -13,7 +13,8 @@ from hypothesis import given, settings, strategies as st
 from flexible_robot_cosim.orchestrator.cli import main
 from flexible_robot_cosim.orchestrator.ssp_io.package import SOURCE_FOLDER, SSD_NAME, pack_ssp
 from flexible_robot_cosim.orchestrator.master.standalone import parse_assignments
-from flexible_robot_cosim.orchestrator.ssp_io.system_structure import SystemStructureError, read_ssv
+from flexible_robot_cosim.orchestrator.ssp_io.system_structure import (
+    SystemStructureError, read_ssv)
 
 
 def _run(package, out, *extra, stop="0.05"):

@@ -9,7 +9,8 @@ from flexible_robot_cosim.orchestrator.master.execution import Execution
 from flexible_robot_cosim.orchestrator.master.fmu_slave import FmuSlave
 from flexible_robot_cosim.orchestrator.master.scenario import component_parameters, list_scenarios
 from flexible_robot_cosim.orchestrator.ssp_io.package import SOURCE_FOLDER, SSD_NAME, extract_ssp
-from flexible_robot_cosim.orchestrator.ssp_io.system_structure import SystemStructureError, read_ssd, read_ssv
+from flexible_robot_cosim.orchestrator.ssp_io.system_structure import (
+    SystemStructureError, read_ssd, read_ssv)
 
 SCENARIOS = {"baseline": (0, False, False, 0), "lqg-ekf": (1, True, False, 0),
              "lqg-flaekf": (2, True, False, 0), "fls-lqg-ekf": (1, True, True, 0),

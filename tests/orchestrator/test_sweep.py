@@ -7,8 +7,10 @@ pytest.importorskip("dask.distributed", reason="dask[distributed] is not install
 
 from flexible_robot_cosim.orchestrator.reporting.metrics import METRIC_NAMES  # noqa: E402
 from flexible_robot_cosim.orchestrator.master.scenario import simulate_scenario  # noqa: E402
-from flexible_robot_cosim.orchestrator.sweeps.sweep import parse_vary, run_sweep, sweep_tasks  # noqa: E402
-from flexible_robot_cosim.orchestrator.sweeps.sweep_report import claims, paired_difference, write_sweep_summary  # noqa: E402
+from flexible_robot_cosim.orchestrator.sweeps.sweep import (  # noqa: E402
+    parse_vary, run_sweep, sweep_tasks)
+from flexible_robot_cosim.orchestrator.sweeps.sweep_report import (  # noqa: E402
+    claims, paired_difference, write_sweep_summary)
 
 STOP = 0.3
 TIMING = {"wall_time", "real_time_factor"}

@@ -31,4 +31,4 @@ def test_the_ssp_in_libcosim_in_the_clean_room_equals_our_master(ssp_package, cl
                              ours.recorder.column(name))
         scale = 1.0 + np.abs(mine).max()
         assert np.abs(mine - values).max() <= 1e-9 * scale, name
-    assert ours.recorder.column("plant.x_tip")[-1] == pytest.approx(theirs["plant.x_tip"][-1])
+    assert theirs["time"][-1] == pytest.approx(0.999)  # every sample of the second compared
