@@ -64,19 +64,24 @@ class FilterParameters:
     """
 
     mode: int = parameter(MODE_FLAEKF, None, "Filter: 0 none (pass the measurements through), "
-                          "1 EKF, 2 fuzzy adaptive EKF (FLAEKF)")
-    sigma_w: float = parameter(0.5, "N.m", "Assumed std of the torque disturbance on each joint")
-    sigma_theta: float = parameter(2e-3, "rad", "Assumed std of the joint-angle measurement noise")
-    sigma_omega: float = parameter(2e-2, "rad/s", "Assumed std of the joint-rate measurement noise")
+                          "1 EKF, 2 fuzzy adaptive EKF (FLAEKF)", minimum=0, maximum=2)
+    sigma_w: float = parameter(0.5, "N.m", "Assumed std of the torque disturbance on each joint",
+                               minimum=0.0)
+    sigma_theta: float = parameter(2e-3, "rad", "Assumed std of the joint-angle measurement noise",
+                                   minimum=0.0)
+    sigma_omega: float = parameter(2e-2, "rad/s", "Assumed std of the joint-rate measurement noise",
+                                   minimum=0.0)
     q_model: float = parameter(1e-8, None, "Model-error variance added to each diagonal element "
-                               "of Q (mixed units: rad^2 and (rad/s)^2 by state)")
+                               "of Q (mixed units: rad^2 and (rad/s)^2 by state)", minimum=0.0)
     n_scale: float = parameter(0.0, "1", "Scale of the cross-covariance "
-                               "N = n_scale*diag(sqrt(Qii)*sqrt(Rii)), in [0, 1]")
+                               "N = n_scale*diag(sqrt(Qii)*sqrt(Rii)), in [0, 1]",
+                               minimum=0.0, maximum=1.0)
     p0: float = parameter(1e-4, None, "Initial covariance P0 = p0*I (mixed units: rad^2 and "
-                          "(rad/s)^2 by state)")
+                          "(rad/s)^2 by state)", minimum=0.0)
     alpha_max: float = parameter(1.2, "1", "Upper end of the fading weight alpha (1 makes the "
-                                 "FLAEKF an EKF)")
-    window: int = parameter(50, None, "Number of residuals averaged for the fuzzy Mean input")
+                                 "FLAEKF an EKF)", minimum=1.0)
+    window: int = parameter(50, None, "Number of residuals averaged for the fuzzy Mean input",
+                            minimum=1)
 
     def problems(self) -> list[str]:
         """Return one message per invalid parameter (empty when all are valid)."""
@@ -155,6 +160,22 @@ class StateEstimator:
         self._cross = (0.0, 0.0, 0.0, 0.0)  # diagonal of N for the coming update
         self._residuals = deque(maxlen=s.window)
         self._residual_sum = (0.0, 0.0, 0.0, 0.0)
+        self._update = None
+
+    # ----------------------------------------------------------------- state
+    def get_state(self) -> dict:
+        """The dynamic state (JSON data): prior, its covariance, N and the residual window."""
+        return {"prior": list(self.prior), "prior_covariance": list(self.prior_covariance),
+                "cross": list(self._cross), "residuals": [list(r) for r in self._residuals],
+                "residual_sum": list(self._residual_sum)}
+
+    def set_state(self, state: dict):
+        """Restore what :meth:`get_state` returned."""
+        self.prior = tuple(state["prior"])
+        self.prior_covariance = list(state["prior_covariance"])
+        self._cross = tuple(state["cross"])
+        self._residuals = deque((tuple(r) for r in state["residuals"]), maxlen=self.settings.window)
+        self._residual_sum = tuple(state["residual_sum"])
         self._update = None
 
     # ----------------------------------------------------------------- update

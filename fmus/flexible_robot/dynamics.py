@@ -40,20 +40,22 @@ class ArmParameters(RigidArmParameters):
     EI1, EI2 : float
         Flexural rigidities [N·m²].
     A : float
-        Mode-shape amplitude constant of eq. (8) [-].
+        Mode-shape amplitude constant of eq. (8) [m]: φ(L) = 2A, the modal amplitudes q
+        are dimensionless and δ = 2A·q is in metres.
     zeta_s : float
         Modal (structural) damping ratio of each link [-].
     beta : float
         Root of the clamped-free characteristic equation used for both links.
     """
 
-    EI1: float = parameter(1676.0, "N.m2", "Flexural rigidity of link 1")
-    EI2: float = parameter(1676.0, "N.m2", "Flexural rigidity of link 2")
-    A: float = parameter(0.1, "1", "Amplitude constant of the assumed mode shape (eq. 8); "
+    EI1: float = parameter(1676.0, "N.m2", "Flexural rigidity of link 1", minimum=0.0)
+    EI2: float = parameter(1676.0, "N.m2", "Flexural rigidity of link 2", minimum=0.0)
+    A: float = parameter(0.1, "m", "Amplitude constant of the assumed mode shape (eq. 8); "
                          "tip deflection = 2*A*q")
-    zeta_s: float = parameter(0.0, "1", "Modal (structural) damping ratio of each link")
+    zeta_s: float = parameter(0.0, "1", "Modal (structural) damping ratio of each link",
+                              minimum=0.0)
     beta: float = parameter(BETA_1, "1", "Root of cos(b)cosh(b)+1=0 used for the mode shape "
-                            "(first root)")
+                            "(first root)", minimum=0.0)
 
     def problems(self) -> list[str]:
         """Return one message per invalid parameter (empty when all are valid)."""

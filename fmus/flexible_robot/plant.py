@@ -6,7 +6,7 @@ import math
 import numpy as np
 
 from .dynamics import ArmParameters, FlexibleArm
-from ..shared.model_parameters import finite, non_negative, parameter
+from ..shared.model_parameters import finite, non_negative, parameter, positive
 from ..shared.rigid_arm import START_ANGLES
 
 #: Output order of :meth:`FlexibleRobotPlant.outputs` (the FMU's output variables).
@@ -20,6 +20,14 @@ OUTPUT_NAMES = (
 #: Normal draws are taken from the generators this many steps at a time.
 _NOISE_BLOCK = 1024
 
+#: The communication step ``sigma_w`` is defined for [s] (MODEL.md §1): over a step h the
+#: held disturbance has std ``sigma_w``·√(h₀/h), so its effect does not depend on h.
+SIGMA_W_STEP = 1e-3
+
+#: Slack on h/max_step before another internal step is taken: a step computed as a difference
+#: of times (1 ms plus a last bit) must not double the work.
+_STEP_SLACK = 1e-9
+
 
 class PlantDivergedError(ArithmeticError):
     """The state became non-finite (or M lost positive definiteness) during a step."""
@@ -32,7 +40,8 @@ class NoiseParameters:
     Attributes
     ----------
     sigma_w : float
-        Torque disturbance on each joint, held over a communication step [N·m].
+        Torque disturbance on each joint, held over a communication step [N·m], for a
+        1 ms step (:data:`SIGMA_W_STEP`); scaled by √(h₀/h) for another step h.
     sigma_theta, sigma_omega : float
         Measurement noise on joint angles [rad] and joint rates [rad/s].
     sigma_delta : float
@@ -42,11 +51,16 @@ class NoiseParameters:
     """
 
     sigma_w: float = parameter(0.5, "N.m", "Std of the torque disturbance on each joint, "
-                               "held over a communication step")
-    sigma_theta: float = parameter(2e-3, "rad", "Std of the measurement noise on the joint angles")
-    sigma_omega: float = parameter(2e-2, "rad/s", "Std of the measurement noise on the joint rates")
-    sigma_delta: float = parameter(0.0, "m", "Std of the noise on the measured tip deflections")
-    seed: int = parameter(1, None, "Seed of the noise generators (same seed gives an identical run)")
+                               "held over a 1 ms communication step (scaled by sqrt(1 ms/h) "
+                               "for a step h)", minimum=0.0, tunable=True)
+    sigma_theta: float = parameter(2e-3, "rad", "Std of the measurement noise on the joint angles",
+                                   minimum=0.0, tunable=True)
+    sigma_omega: float = parameter(2e-2, "rad/s", "Std of the measurement noise on the joint rates",
+                                   minimum=0.0, tunable=True)
+    sigma_delta: float = parameter(0.0, "m", "Std of the noise on the measured tip deflections",
+                                   minimum=0.0, tunable=True)
+    seed: int = parameter(1, None, "Seed of the noise generators (same seed gives an identical run)",
+                          minimum=0)
 
     def problems(self) -> list[str]:
         """Return one message per invalid parameter (empty when all are valid)."""
@@ -91,13 +105,22 @@ class InitialState:
 
 @dataclass(frozen=True)
 class IntegrationSettings:
-    """How finely the plant integrates a communication step."""
+    """How finely the plant integrates a communication step: in
+    max(``substeps``, ⌈h / ``max_step``⌉) RK4 steps of equal length."""
 
-    substeps: int = parameter(1, None, "RK4 steps per communication step")
+    substeps: int = parameter(1, None, "Least number of RK4 steps per communication step",
+                              minimum=1)
+    max_step: float = parameter(1e-3, "s", "Longest RK4 step: a communication step h is cut "
+                                "into at least ceil(h/max_step) steps", minimum=0.0)
 
     def problems(self) -> list[str]:
         """Return one message per invalid setting (empty when all are valid)."""
-        return [] if self.substeps >= 1 else [f"substeps = {self.substeps!r} must be >= 1"]
+        found = [] if self.substeps >= 1 else [f"substeps = {self.substeps!r} must be >= 1"]
+        return found + positive(self, ("max_step",))
+
+    def steps(self, step_size: float) -> int:
+        """The number of RK4 steps over a communication step of ``step_size`` [s]."""
+        return max(self.substeps, math.ceil(step_size / self.max_step - _STEP_SLACK))
 
 
 class _NormalStream:
@@ -117,12 +140,23 @@ class _NormalStream:
         self._next += 1
         return row
 
+    def get_state(self) -> dict:
+        """The generator's state and the draws of the current block not yet used."""
+        return {"generator": self._generator.bit_generator.state,
+                "unused": [list(row) for row in self._block[self._next:]]}
+
+    def set_state(self, state: dict):
+        self._generator.bit_generator.state = state["generator"]
+        self._block = [list(row) for row in state["unused"]]
+        self._next = 0
+
 
 class FlexibleRobotPlant:
     """The flexible arm integrated by fixed-step RK4, with process and measurement noise.
 
-    The torque disturbance w ~ N(0, σw² I) is drawn once per communication step and held
-    over it; each communication point gets fresh measurement noise.  The two sources come
+    The torque disturbance w ~ N(0, σ² I), σ = σw·√(h₀/h) (h₀ = :data:`SIGMA_W_STEP`), is
+    drawn once per communication step h and held over it; each communication point gets
+    fresh measurement noise.  The two sources come
     from independent child generators of ``numpy.random.SeedSequence(seed)``; the standard
     deviations only scale the draws, so runs that differ only in a σ share their noise.
 
@@ -131,15 +165,17 @@ class FlexibleRobotPlant:
     arm : ArmParameters
     noise : NoiseParameters
     initial_state : InitialState
-    substeps : int
-        RK4 steps per communication step (≥ 1).
+    integration : IntegrationSettings
+        How many RK4 steps a communication step takes.
     """
 
     def __init__(self, arm: ArmParameters = ArmParameters(), noise: NoiseParameters = NoiseParameters(),
-                 initial_state: InitialState = InitialState(), substeps: int = 1):
+                 initial_state: InitialState = InitialState(),
+                 integration: IntegrationSettings = IntegrationSettings()):
         self.arm = FlexibleArm(arm)
+        #: The noise levels (replaced whole when a tunable level changes).
         self.noise = noise
-        self.substeps = substeps
+        self.integration = integration
         self.state = initial_state.as_state()
         process, measurement = (np.random.default_rng(s)
                                 for s in np.random.SeedSequence(noise.seed).spawn(2))
@@ -160,12 +196,13 @@ class FlexibleRobotPlant:
             If the state becomes non-finite; the plant keeps its state before the step.
         """
         w1, w2 = self._process_noise.draw()
-        sigma_w = self.noise.sigma_w
+        sigma_w = self.noise.sigma_w * math.sqrt(SIGMA_W_STEP / step_size)
         t1, t2 = tau1 + sigma_w * w1, tau2 + sigma_w * w2
-        h = step_size / self.substeps
+        steps = self.integration.steps(step_size)
+        h = step_size / steps
         x = self.state
         try:
-            for _ in range(self.substeps):
+            for _ in range(steps):
                 x = self.arm.rk4_step(x, t1, t2, h)
             finite = all(map(math.isfinite, x))
         except (ValueError, OverflowError, ZeroDivisionError):  # e.g. M no longer definite
@@ -178,6 +215,19 @@ class FlexibleRobotPlant:
                 "gave a non-finite state")
         self.state = x
         self._outputs = self._compute_outputs()
+
+    def get_state(self) -> dict:
+        """The dynamic state (JSON data): arm state, outputs, both noise streams."""
+        return {"state": list(self.state), "outputs": list(self._outputs),
+                "process_noise": self._process_noise.get_state(),
+                "measurement_noise": self._measurement_noise.get_state()}
+
+    def set_state(self, state: dict):
+        """Restore what :meth:`get_state` returned."""
+        self.state = tuple(state["state"])
+        self._outputs = tuple(state["outputs"])
+        self._process_noise.set_state(state["process_noise"])
+        self._measurement_noise.set_state(state["measurement_noise"])
 
     def _compute_outputs(self) -> tuple:
         x = self.state

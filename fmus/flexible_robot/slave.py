@@ -41,10 +41,15 @@ class FlexibleRobot(CoreSlave):
 
     def build_core(self):
         arm, noise, initial_state, integration = self.parameter_groups(_PARAMETER_GROUPS)
-        return FlexibleRobotPlant(arm, noise, initial_state, integration.substeps)
+        return FlexibleRobotPlant(arm, noise, initial_state, integration)
 
     def core_outputs(self):
         return self._core.outputs()
 
     def core_step(self, current_time, step_size):
         self._core.step(self.tau1, self.tau2, step_size)
+
+    def retune_core(self):
+        """The noise levels are tunable: the next step draws with the new ones."""
+        if self._core is not None:
+            self._core.noise = self.parameter_group(NoiseParameters)

@@ -39,20 +39,31 @@ OUTPUT_NAMES = ("tau1", "tau2", "lambda", "ex", "ey")
 class ControllerParameters:
     """Gains and switches of the control law; defaults are those of MODEL.md §4."""
 
-    Kp: float = parameter(150.79, "N/m", "Cartesian proportional gain (omega_c1^2, eq. 14)")
-    Kd: float = parameter(17.364, "N.s/m", "Cartesian derivative gain (2 zeta omega_c1, eq. 15)")
-    Ks: float = parameter(15.0, "1", "Gain of the FLS-adapted law, tau_r <- Ks*lambda*tau_r (eq. 37)")
-    Kn: float = parameter(5.0, "1/m", "Normalising gain of the deflections entering the FLS")
+    Kp: float = parameter(150.79, "N/m", "Cartesian proportional gain (omega_c1^2, eq. 14)",
+                          minimum=0.0, tunable=True)
+    Kd: float = parameter(17.364, "N.s/m", "Cartesian derivative gain (2 zeta omega_c1, eq. 15)",
+                          minimum=0.0, tunable=True)
+    Ks: float = parameter(15.0, "1", "Gain of the FLS-adapted law, tau_r <- Ks*lambda*tau_r (eq. 37)",
+                          minimum=0.0, tunable=True)
+    Kn: float = parameter(5.0, "1/m", "Normalising gain of the deflections entering the FLS",
+                          minimum=0.0, tunable=True)
     fls: bool = parameter(False, None, "Apply the fuzzy vibration suppression (eq. 37)")
     lqg: bool = parameter(False, None, "Add the LQG regulator term -K(x_hat - x_ref) (eqs. 34-36)")
     law: int = parameter(LAW_JACOBIAN_PD, None,
-                         "Reference law: 0 Jacobian-transpose PD (eq. 13), 1 joint PID")
-    elbow: int = parameter(1, None, "Elbow branch of the inverse kinematics: +1 or -1")
-    q_theta: float = parameter(100.0, None, "LQR weight on each joint-angle error (mixed units)")
-    q_omega: float = parameter(1.0, None, "LQR weight on each joint-rate error (mixed units)")
-    r_tau: float = parameter(1.0, None, "LQR weight on each torque, R = r_tau*I (mixed units)")
-    pid_omega: float = parameter(12.28, "rad/s", "Joint PID design bandwidth")
-    pid_zeta: float = parameter(0.707, "1", "Joint PID design damping ratio")
+                         "Reference law: 0 Jacobian-transpose PD (eq. 13), 1 joint PID",
+                         minimum=0, maximum=1)
+    elbow: int = parameter(1, None, "Elbow branch of the inverse kinematics: +1 or -1",
+                           minimum=-1, maximum=1)
+    q_theta: float = parameter(100.0, None, "LQR weight on each joint-angle error (mixed units)",
+                               minimum=0.0)
+    q_omega: float = parameter(1.0, None, "LQR weight on each joint-rate error (mixed units)",
+                               minimum=0.0)
+    r_tau: float = parameter(1.0, None, "LQR weight on each torque, R = r_tau*I (mixed units)",
+                             minimum=0.0)
+    pid_omega: float = parameter(12.28, "rad/s", "Joint PID design bandwidth",
+                                 minimum=0.0, tunable=True)
+    pid_zeta: float = parameter(0.707, "1", "Joint PID design damping ratio",
+                                minimum=0.0, tunable=True)
     theta2_0: float = parameter(START_ANGLES[1], "rad",
                                 "theta2 of the start configuration (LQR linearisation, PID tuning)")
 
@@ -101,11 +112,31 @@ class FuzzyController:
                     if params.lqg else None)
         self._lqr_rows = None if self.lqr is None else [row.tolist() for row in self.lqr]
         m = rigid.mass_matrix(params.theta2_0)
-        omega, zeta = params.pid_omega, params.pid_zeta
-        inertia = (float(m[0, 0]), float(m[1, 1]))
-        self.pid_gains = tuple((j * omega**2, j * omega**3 / 10.0, 2.0 * zeta * omega * j)
-                               for j in inertia)  # (Kp, Ki, Kd) per joint
+        self._joint_inertia = (float(m[0, 0]), float(m[1, 1]))
+        self.pid_gains = self._pid_gains(params)
         self._integral = (0.0, 0.0)
+        self._cache = (None, None)
+
+    def _pid_gains(self, params):
+        """(Kp, Ki, Kd) per joint: ω, ζ on the diagonal of M_r at the start, Ki = Kp·ω/10."""
+        omega, zeta = params.pid_omega, params.pid_zeta
+        return tuple((j * omega**2, j * omega**3 / 10.0, 2.0 * zeta * omega * j)
+                     for j in self._joint_inertia)
+
+    def retune(self, params: ControllerParameters):
+        """Take new gains (``Kp``, ``Kd``, ``Ks``, ``Kn``, ``pid_omega``, ``pid_zeta``); the
+        switches and the LQR weights must be those the controller was built with."""
+        self.params = params
+        self.pid_gains = self._pid_gains(params)
+        self._cache = (None, None)
+
+    def get_state(self) -> dict:
+        """The dynamic state (JSON data): the PID's integrals."""
+        return {"integral": list(self._integral)}
+
+    def set_state(self, state: dict):
+        """Restore what :meth:`get_state` returned."""
+        self._integral = tuple(state["integral"])
         self._cache = (None, None)
 
     def outputs(self, inputs) -> tuple:

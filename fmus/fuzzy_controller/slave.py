@@ -16,12 +16,16 @@ _INPUTS = {
     "delta1": ("m", "Tip deflection of link 1"),
     "delta2": ("m", "Tip deflection of link 2"),
 }
+#: Outputs: (unit, description, the inputs each depends on at the same instant).
 _OUTPUTS = {
-    "tau1": ("N.m", "Torque command of joint 1"),
-    "tau2": ("N.m", "Torque command of joint 2"),
-    "lambda": ("1", "FLS output lambda(Kn*delta1, Kn*delta2) (applied only when fls is true)"),
-    "ex": ("m", "x tracking error of the rigid kinematics, x_ref - fk(theta_hat)"),
-    "ey": ("m", "y tracking error of the rigid kinematics, y_ref - fk(theta_hat)"),
+    "tau1": ("N.m", "Torque command of joint 1", INPUT_NAMES),
+    "tau2": ("N.m", "Torque command of joint 2", INPUT_NAMES),
+    "lambda": ("1", "FLS output lambda(Kn*delta1, Kn*delta2) (applied only when fls is true)",
+               ("delta1", "delta2")),
+    "ex": ("m", "x tracking error of the rigid kinematics, x_ref - fk(theta_hat)",
+           ("x_ref", "theta1_hat", "theta2_hat")),
+    "ey": ("m", "y tracking error of the rigid kinematics, y_ref - fk(theta_hat)",
+           ("y_ref", "theta1_hat", "theta2_hat")),
 }
 _PARAMETER_GROUPS = (ControllerParameters, RigidArmParameters)
 
@@ -39,7 +43,8 @@ class FuzzyController(CoreSlave):
         for name in INPUT_NAMES:
             unit, description = _INPUTS[name]
             self.add_input(name, 0.0, description, unit, feedthrough=True)
-        self.add_outputs(_OUTPUTS, depends_on=INPUT_NAMES)
+        for name, (unit, description, depends_on) in _OUTPUTS.items():
+            self.add_output(name, description, unit, depends_on)
 
     def build_core(self):
         params, arm = self.parameter_groups(_PARAMETER_GROUPS)
@@ -53,3 +58,8 @@ class FuzzyController(CoreSlave):
 
     def core_step(self, current_time, step_size):
         self._core.step(self._inputs(), step_size)
+
+    def retune_core(self):
+        """The gains are tunable: the outputs after the next step use the new ones."""
+        if self._core is not None:
+            self._core.retune(self.parameter_group(ControllerParameters))

@@ -19,10 +19,10 @@ OUTPUT_NAMES = ("x_ref", "y_ref", "vx_ref", "vy_ref", "ax_ref", "ay_ref")
 class SquareParameters:
     """Geometry and timing of the square (MODEL.md §2)."""
 
-    side: float = parameter(12.6, "m", "Side length of the square")
+    side: float = parameter(12.6, "m", "Side length of the square", minimum=0.0)
     cx: float = parameter(0.0, "m", "x of the square's centre")
     cy: float = parameter(0.0, "m", "y of the square's centre")
-    T_side: float = parameter(10.0, "s", "Time to trace one side")
+    T_side: float = parameter(10.0, "s", "Time to trace one side", minimum=0.0)
     t_start: float = parameter(0.0, "s", "Time the first side starts (the start corner is held before)")
 
     def problems(self) -> list[str]:
@@ -44,6 +44,13 @@ class SquarePath:
         cx, cy = params.cx, params.cy
         self.corners = ((cx + half, cy - half), (cx + half, cy + half), (cx - half, cy + half),
                         (cx - half, cy - half), (cx + half, cy - half))
+
+    def get_state(self) -> dict:
+        """No dynamic state: the outputs are functions of time."""
+        return {}
+
+    def set_state(self, state: dict):
+        """Nothing to restore."""
 
     def at(self, t: float) -> tuple:
         """``(x, y, vx, vy, ax, ay)`` at time ``t`` [s], in the order of :data:`OUTPUT_NAMES`."""

@@ -89,7 +89,8 @@ class FmuSource:
 
 
 #: What an FMU with a scikit-fuzzy system needs (scikit-fuzzy 0.5 leaves out the last two).
-_FUZZY_REQUIREMENTS = ("numpy>=1.24", "scipy>=1.10", "scikit-fuzzy>=0.5", "networkx>=2.6",
+#: scikit-fuzzy is pinned: the fuzzy systems read its private modules (tested with 0.5.0).
+_FUZZY_REQUIREMENTS = ("numpy>=1.24", "scipy>=1.10", "scikit-fuzzy==0.5.0", "networkx>=2.6",
                        "packaging>=21")
 
 #: Every FMU the project builds, by model name.

@@ -16,7 +16,9 @@ import os
 import sys
 import traceback
 
-from .checks import CHECKS
+from . import checks, contract
+
+CHECKS = {**checks.CHECKS, **contract.CHECKS}
 
 #: Names under which the project's code could be imported instead of an FMU's own copy.
 PROJECT_NAMES = ("flexible_robot_cosim", "fmus", "orchestrator")

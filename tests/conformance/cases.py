@@ -43,6 +43,19 @@ class ConformanceCase:
         the run before the reset of the reset test.
     seed_parameter : str or None
         An Integer parameter that selects an independent random stream.
+    run_ender : dict
+        ``inputs`` and ``parameters`` that make the first step a Discard ending the run,
+        and the ``reason`` a later step's message gives.
+    tunable : dict
+        The parameters declared tunable, in model-description order, each with the start
+        values under which a change has an effect.
+    quiet : dict
+        Start values without noise or input under which the response must not depend on
+        the communication step (empty: only finite outputs are checked).
+    dependency_step : float
+        Relative size of the input perturbations that find the output dependencies; the
+        estimator's α and P depend on the largest normalised mean residual only, so each
+        measurement must be moved far enough to become it.
     """
 
     model: str
@@ -52,6 +65,19 @@ class ConformanceCase:
     start_values: dict = field(default_factory=dict)
     variant: dict = field(default_factory=dict)
     seed_parameter: str | None = None
+    run_ender: dict = field(default_factory=dict)
+    tunable: dict = field(default_factory=dict)
+    quiet: dict = field(default_factory=dict)
+    dependency_step: float = 0.05
+
+    def spec(self, fmu, **extra) -> dict:
+        """What a clean-room check needs to know of this case (JSON data)."""
+        return {"fmu": str(fmu), "input_csv": str(self.input_csv),
+                "reference_csv": str(self.reference_csv), "start_values": self.start_values,
+                "variant": self.variant, "seed_parameter": self.seed_parameter,
+                "run_ender": {"inputs": {}, "parameters": {}, **self.run_ender},
+                "tunable": self.tunable, "quiet": self.quiet,
+                "dependency_step": self.dependency_step, **extra}
 
     @property
     def folder(self) -> Path:
@@ -147,6 +173,11 @@ CASES = [
                         ("A", 0.0), ("beta", -1.0), ("zeta_s", -0.1), ("seed", -1)],
         variant={"seed": 7},
         seed_parameter="seed",
+        run_ender={"inputs": {"tau1": 1e300}, "reason": "the run is over: the step from t = 0 s "
+                   "failed (the state diverged"},
+        tunable={"sigma_w": {}, "sigma_theta": {}, "sigma_omega": {}, "sigma_delta": {}},
+        quiet={"sigma_w": 0.0, "sigma_theta": 0.0, "sigma_omega": 0.0, "q1_0": 0.05,
+               "dtheta2_0": 0.2},
     ),
     ConformanceCase(
         model="Estimator",
@@ -157,6 +188,8 @@ CASES = [
                         ("rho2", -1.0), ("Ja1", -1.0), ("q_model", -1e-8), ("sigma_w", -0.5),
                         ("theta1_0", float("nan")), ("mh2", -1.0), ("alpha_max", float("inf"))],
         variant={"p0": 1e-3, "mode": 1},
+        run_ender={"inputs": {"tau1": 1e308, "tau2": -1e308}, "reason": "the run is over"},
+        dependency_step=1.0,
     ),
     ConformanceCase(
         model="FuzzyController",
@@ -168,6 +201,9 @@ CASES = [
                         ("theta2_0", float("inf")), ("L1", 0.0), ("rho1", -0.3)],
         start_values=CONTROLLER_START,
         variant={"Kp": 300.0, "law": 1},
+        run_ender={"parameters": {"Kp": -1.0}, "reason": "refused: invalid parameter Kp = -1.0"},
+        tunable={"Kp": {}, "Kd": {}, "Ks": {}, "Kn": {}, "pid_omega": {"law": 1},
+                 "pid_zeta": {"law": 1}},
     ),
     ConformanceCase(
         model="SquareTrajectory",
@@ -176,5 +212,6 @@ CASES = [
         bad_parameters=[("side", 0.0), ("side", -12.6), ("T_side", 0.0), ("cx", float("nan")),
                         ("t_start", float("inf"))],
         variant={"side": 5.0, "T_side": 3.0},
+        run_ender={"parameters": {"side": 0.0}, "reason": "refused: invalid parameter side = 0.0"},
     ),
 ]

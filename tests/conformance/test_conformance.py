@@ -78,10 +78,81 @@ def test_the_fmu_readme_holds_the_current_variable_table(case, fmu):
     assert variable_table(fmu) in readme
 
 
-def test_fmu_state_capabilities_are_declared_false(fmu):
-    """pythonfmu's default state handling would lose the filters and noise generators."""
+def test_fmu_state_capabilities_are_declared(fmu):
+    """Implemented by CoreSlave and each core (tested by the contract's fmu_state row)."""
     capabilities = fmpy.read_model_description(str(fmu)).coSimulation
-    assert not capabilities.canGetAndSetFMUstate and not capabilities.canSerializeFMUstate
+    assert capabilities.canGetAndSetFMUstate and capabilities.canSerializeFMUstate
+    assert capabilities.canHandleVariableCommunicationStepSize
+
+
+def test_every_unit_is_defined_by_its_si_base_units(fmu):
+    tree = _description_tree(fmu)
+    for unit in tree.iter("Unit"):
+        base, = unit.findall("BaseUnit")
+        exponents = {k: int(v) for k, v in base.attrib.items()}
+        assert exponents == EXPECTED_BASE_UNITS[unit.get("name")], unit.get("name")
+
+
+#: Written out here, not taken from the code under test.
+EXPECTED_BASE_UNITS = {
+    "1": {}, "rad": {"rad": 1}, "rad/s": {"rad": 1, "s": -1}, "rad2": {"rad": 2},
+    "rad2/s2": {"rad": 2, "s": -2}, "1/s": {"s": -1}, "1/m": {"m": -1}, "s": {"s": 1},
+    "m": {"m": 1}, "m/s": {"m": 1, "s": -1}, "m/s2": {"m": 1, "s": -2}, "kg": {"kg": 1},
+    "kg/m": {"kg": 1, "m": -1}, "kg.m2": {"kg": 1, "m": 2}, "N/m": {"kg": 1, "s": -2},
+    "N.s/m": {"kg": 1, "s": -1}, "N.m": {"kg": 1, "m": 2, "s": -2},
+    "N.m2": {"kg": 1, "m": 3, "s": -2}, "J": {"kg": 1, "m": 2, "s": -2},
+}
+
+
+def test_the_deflection_and_mode_units_agree(built_fmus):
+    """δ = 2A·q: with q dimensionless, A must be in metres."""
+    tree = _description_tree(built_fmus["FlexibleRobot"])
+    units = {v.get("name"): v[0].get("unit") for v in tree.iter("ScalarVariable")}
+    assert units["delta1"] == units["A"] == "m" and units["q1"] == "1"
+
+
+#: The ranges the FMUs' checks enforce, declared as min/max (None: not declared).
+DECLARED_RANGES = {
+    "Estimator": {"n_scale": ("0.0", "1.0"), "alpha_max": ("1.0", None), "mode": ("0", "2"),
+                  "window": ("1", None), "sigma_theta": ("0.0", None)},
+    "FuzzyController": {"elbow": ("-1", "1"), "law": ("0", "1"), "Kp": ("0.0", None)},
+    "FlexibleRobot": {"substeps": ("1", None), "seed": ("0", None), "L1": ("0.0", None),
+                      "max_step": ("0.0", None), "A": (None, None)},
+    "SquareTrajectory": {"side": ("0.0", None), "cx": (None, None)},
+}
+
+
+def test_declared_ranges(case, fmu):
+    tree = _description_tree(fmu)
+    declared = {v.get("name"): (v[0].get("min"), v[0].get("max")) for v in tree.iter("ScalarVariable")}
+    for name, expected in DECLARED_RANGES[case.model].items():
+        assert declared[name] == expected, name
+
+
+def test_fmu_manipulation_toolbox_reports_the_fmu_compliant(fmu):
+    """An independent checker (fmutool -check: XSD and semantics of the model description)."""
+    result = subprocess.run([str(Path(sys.executable).parent / "fmutool"), "-input", str(fmu),
+                             "-check"], capture_output=True, text=True)
+    report = result.stdout + result.stderr
+    assert result.returncode == 0, report
+    assert "This FMU seems to be compliant with FMI-2.0." in report, report
+    assert "No semantic error against the FMI-2 standard." in report, report
+
+
+def test_fmu_manipulation_toolbox_catches_a_broken_description(built_fmus, tmp_path):
+    """The checker can fail: an output declared with variability="fixed" is not FMI 2.0."""
+    fmu = built_fmus["SquareTrajectory"]
+    broken = tmp_path / "SquareTrajectory.fmu"
+    with zipfile.ZipFile(fmu) as source, zipfile.ZipFile(broken, "w") as target:
+        for item in source.infolist():
+            data = source.read(item)
+            if item.filename == "modelDescription.xml":
+                data = data.replace(b'causality="output" variability="continuous"',
+                                    b'causality="output" variability="fixed"', 1)
+            target.writestr(item, data)
+    result = subprocess.run([str(Path(sys.executable).parent / "fmutool"), "-input", str(broken),
+                             "-check"], capture_output=True, text=True)
+    assert "No semantic error against the FMI-2 standard." not in result.stdout + result.stderr
 
 
 def test_every_output_is_an_initial_unknown(fmu):
@@ -116,18 +187,11 @@ def test_private_names_differ_between_fmus(built_fmus):
     assert len(names) == len(FMU_SOURCES)
 
 
-def _spec(case, fmu, **extra):
-    """What a clean-room check needs to know of ``case``."""
-    return {"fmu": str(fmu), "input_csv": str(case.input_csv),
-            "reference_csv": str(case.reference_csv), "start_values": case.start_values,
-            "variant": case.variant, "seed_parameter": case.seed_parameter, **extra}
-
-
 @pytest.mark.parametrize("check", ["cross_check", "life_cycle", "simulate_with_fmpy",
                                    "two_instances", "reset", "repeated_instances"])
 def test_fmu_in_the_clean_room(case, fmu, clean_room, check):
     """See each check's docstring in tests/clean_room/checks.py."""
-    clean_room.check(check, **_spec(case, fmu))
+    clean_room.check(check, **case.spec(fmu))
 
 
 def test_reference_file_matches_the_core_called_directly(case):
@@ -140,7 +204,7 @@ def test_reference_file_matches_the_core_called_directly(case):
 @pytest.mark.parametrize("case", [c for c in CASES if c.seed_parameter],
                          ids=lambda c: c.model)
 def test_same_seed_is_bit_identical_and_another_seed_differs(case, built_fmus, clean_room):
-    clean_room.check("seeds", **_spec(case, built_fmus[case.model]))
+    clean_room.check("seeds", **case.spec(built_fmus[case.model]))
 
 
 BAD_PARAMETERS = [(c, name, value) for c in CASES for name, value in c.bad_parameters]
@@ -150,17 +214,38 @@ BAD_PARAMETERS = [(c, name, value) for c in CASES for name, value in c.bad_param
                          ids=[f"{c.model}-{n}={v!r}" for c, n, v in BAD_PARAMETERS])
 def test_invalid_parameter_is_refused_naming_it_and_its_value(case, name, value, built_fmus,
                                                               clean_room):
-    clean_room.check("bad_parameter", **_spec(case, built_fmus[case.model], name=name, value=value))
+    clean_room.check("bad_parameter", **case.spec(built_fmus[case.model], name=name, value=value))
 
 
 def test_parameter_fixed_during_initialisation_mode_clears_the_refusal(case, fmu, clean_room):
     name, value = case.bad_parameters[0]
-    clean_room.check("parameter_fixed_in_initialisation", **_spec(case, fmu, name=name, value=value))
+    clean_room.check("parameter_fixed_in_initialisation", **case.spec(fmu, name=name, value=value))
+
+
+WITH_INPUTS = [c for c in CASES if len(read_csv(c.input_csv)[0]) > 1]
+
+
+def test_only_the_trajectory_has_no_input():
+    assert {c.model for c in CASES} - {c.model for c in WITH_INPUTS} == {"SquareTrajectory"}
 
 
 @pytest.mark.parametrize("bad_value", [float("nan"), float("inf"), float("-inf")])
-def test_non_finite_input_discards_the_step_naming_input_and_time(case, fmu, clean_room, bad_value):
-    clean_room.check("non_finite_input", **_spec(case, fmu, bad_value=bad_value))
+@pytest.mark.parametrize("case", WITH_INPUTS, ids=lambda c: c.model)
+def test_non_finite_input_discards_the_step_naming_input_and_time(case, built_fmus, clean_room,
+                                                                  bad_value):
+    clean_room.check("non_finite_input", **case.spec(built_fmus[case.model], bad_value=bad_value))
+
+
+CONTRACT_ROWS = ["fixed_parameters_after_initialisation", "tunable_parameters",
+                 "value_reference_misuse", "step_outside_step_mode", "bad_step_arguments",
+                 "variable_step_sizes", "fmu_state", "output_dependencies"]
+
+
+@pytest.mark.parametrize("row", CONTRACT_ROWS)
+def test_the_fmi_contract_holds_under_misuse(case, fmu, clean_room, row):
+    """One row of the FMU READMEs' contract table, in a process of its own (a crash fails
+    this test only); see each check's docstring in tests/clean_room/contract.py."""
+    clean_room.check(row, **case.spec(fmu))
 
 
 def _without(fmu: Path, member: str, destination: Path) -> Path:
@@ -182,7 +267,7 @@ def test_an_fmu_missing_a_bundled_module_fails_the_clean_room(built_fmus, clean_
     broken = _without(fmu, f"resources/{bundled_package(fmu)}/{module}",
                       tmp_path / "FlexibleRobot.fmu")
     case = next(c for c in CASES if c.model == "FlexibleRobot")
-    result = clean_room.run("cross_check", _spec(case, broken))
+    result = clean_room.run("cross_check", case.spec(broken))
     assert result.returncode != 0
     assert "Failed to instantiate model" in result.stdout + result.stderr
 

@@ -6,9 +6,10 @@ import math
 import numpy as np
 import pytest
 
-from flexible_robot_cosim.fmus.flexible_robot import (FlexibleRobotPlant, NoiseParameters,
-                                                      OUTPUT_NAMES, PlantDivergedError,
-                                                      ArmParameters)
+from flexible_robot_cosim.fmus.flexible_robot import (ArmParameters, FlexibleRobotPlant,
+                                                      InitialState, IntegrationSettings,
+                                                      NoiseParameters, OUTPUT_NAMES,
+                                                      PlantDivergedError)
 from tests.clean_room.instance import open_instance
 
 from . import independent_model
@@ -81,9 +82,13 @@ def test_a_diverging_step_raises_and_keeps_the_state():
 
 
 def test_substeps_refine_the_integration():
-    coarse = FlexibleRobotPlant(noise=NoiseParameters(sigma_w=0.0), substeps=1)
-    fine = FlexibleRobotPlant(noise=NoiseParameters(sigma_w=0.0), substeps=4)
-    finest = FlexibleRobotPlant(noise=NoiseParameters(sigma_w=0.0), substeps=16)
+    # max_step = 1 s: the 10 ms steps are cut by substeps alone.
+    coarse = FlexibleRobotPlant(noise=NoiseParameters(sigma_w=0.0),
+                                integration=IntegrationSettings(substeps=1, max_step=1.0))
+    fine = FlexibleRobotPlant(noise=NoiseParameters(sigma_w=0.0),
+                              integration=IntegrationSettings(substeps=4, max_step=1.0))
+    finest = FlexibleRobotPlant(noise=NoiseParameters(sigma_w=0.0),
+                                integration=IntegrationSettings(substeps=16, max_step=1.0))
     for plant in (coarse, fine, finest):
         for _ in range(200):
             plant.step(50.0, -20.0, 1e-2)
@@ -124,3 +129,57 @@ def test_initial_state_parameters_reach_the_outputs_in_initialisation_mode(built
         assert instance.get(["x_tip", "y_tip"]) == pytest.approx([4.5, 4.5])
         instance.slave.exitInitializationMode()
         assert instance.get(["theta2"]) == pytest.approx([math.pi / 2])
+
+
+def test_a_communication_step_is_cut_into_rk4_steps_of_at_most_max_step():
+    settings = IntegrationSettings()
+    assert [settings.steps(h) for h in (1e-3, 1e-2, 0.1, 0.25)] == [1, 10, 100, 250]
+    assert settings.steps(1e-3 * (1 + 4e-16)) == 1  # a step computed from times, a bit over
+    assert settings.steps(1e-4) == 1
+    assert IntegrationSettings(substeps=4).steps(1e-3) == 4
+    assert IntegrationSettings(max_step=2e-4).steps(1e-3) == 5
+
+
+QUIET = NoiseParameters(sigma_w=0.0, sigma_theta=0.0, sigma_omega=0.0)
+
+
+def _response(h, stop, torque, initial=InitialState(q1_0=0.05, dtheta2_0=0.2)):
+    """The state at ``stop`` with ``torque(t)`` sampled and held over steps of ``h``."""
+    plant = FlexibleRobotPlant(noise=QUIET, initial_state=initial)
+    for k in range(round(stop / h)):
+        plant.step(*torque(k * h), h)
+    return np.array(plant.state)
+
+
+def test_the_free_response_does_not_depend_on_the_communication_step():
+    """The same 1 ms RK4 steps inside 1, 10 or 100 ms communication steps."""
+    free = [_response(h, 1.0, lambda t: (0.0, 0.0)) for h in (1e-3, 1e-2, 0.1)]
+    np.testing.assert_allclose(free[1], free[0], rtol=1e-12, atol=1e-14)
+    np.testing.assert_allclose(free[2], free[0], rtol=1e-12, atol=1e-14)
+
+
+def test_the_forced_response_converges_as_the_communication_step_shrinks():
+    """A torque held over each communication step (zero-order hold): error O(h)."""
+    def torque(t):
+        return 40.0 * math.sin(2 * math.pi * 1.5 * t), -15.0 * math.cos(2 * math.pi * t)
+
+    reference = _response(1e-4, 1.0, torque)
+    errors = [np.abs(_response(h, 1.0, torque) - reference).max() for h in (0.1, 1e-2, 1e-3)]
+    assert errors[0] > 0.0 and errors[1] < errors[0] / 5 and errors[2] < errors[1] / 5, errors
+
+
+@pytest.mark.parametrize("h", [1e-3, 1e-2, 0.1])
+def test_the_disturbance_per_unit_time_does_not_depend_on_the_communication_step(h):
+    """θ₁ is cyclic (no gravity), so its momentum p₁ = (M q̇)₁ integrates τ₁ + w₁ exactly:
+    with w held at std σw·√(h₀/h) over each step h, Var p₁(T) = σw² h₀ T whatever h."""
+    sigma_w, stop = 0.5, 0.4
+    momenta = []
+    for seed in range(300):
+        plant = FlexibleRobotPlant(noise=NoiseParameters(sigma_w=sigma_w, sigma_theta=0.0,
+                                                         sigma_omega=0.0, seed=seed))
+        for k in range(round(stop / h)):
+            plant.step(0.0, 0.0, h)
+        q, dq = np.array(plant.state[:4]), np.array(plant.state[4:])
+        momenta.append((plant.arm.mass_matrix(q) @ dq)[:2])
+    expected = sigma_w * math.sqrt(1e-3 * stop)
+    assert np.std(momenta, axis=0) == pytest.approx([expected, expected], rel=0.15)

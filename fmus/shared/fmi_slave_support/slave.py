@@ -1,35 +1,55 @@
-"""``CoreSlave``: a pythonfmu ``Fmi2Slave`` that delegates to a numerical core.
+"""``CoreSlave``: a pythonfmu ``Fmi2Slave`` that delegates to a numerical core and keeps the
+FMI 2.0 contract whatever an importer calls.
 
-Error statuses.  pythonfmu 0.7 turns a Python exception into ``fmi2Fatal`` and, measured
-here, corrupts the interpreter doing so (the importing process segfaults a few raises
-later); a ``do_step`` returning False is ``fmi2Discard``; it has no other error path.  So no
-exception ever leaves a :class:`CoreSlave`:
+What pythonfmu 0.7 lets a slave express (its ``src/pythonfmu/PySlaveInstance.cpp`` and
+``fmi2.cpp``): a Python exception from any entry point becomes ``fmi2Fatal``
+(``handle_py_exception`` releases the Python instance and keeps dangling pointers: later
+calls, or a few such instances in one process, segfault); ``do_step`` returning False is
+``fmi2Discard``; nothing else.  There is no path to ``fmi2Error``, and messages reach the
+importer only when it instantiated with ``loggingOn``.  So no exception ever leaves a
+:class:`CoreSlave`, and a call it must refuse is refused this way:
 
-* invalid parameters are logged when the core is built (at ``fmi2ExitInitializationMode``,
-  or at the first output read in initialisation mode) with status ``fmi2Error`` and
-  category ``logStatusError``, one message per parameter naming it and its value.  The
-  instance is then *refused*: its outputs are NaN and every ``fmi2DoStep`` returns
-  ``fmi2Discard`` with the same reasons;
-* a step that cannot be completed (a non-finite input, or the core raising an
-  ``ArithmeticError``, e.g. because its state became non-finite) is logged the same way
-  with the simulated time and returns ``fmi2Discard``; the core keeps the state it had
-  before the step;
-* any other exception of the core is logged as an internal error with its traceback and
-  also returns ``fmi2Discard``.
+* nothing is changed, and an error (status ``fmi2Error``, category ``logStatusError``) is
+  logged naming the instance, the call, the variable or state and why;
+* a refused ``fmi2DoStep`` returns ``fmi2Discard``; other calls return ``fmi2OK``;
+* a read of an unknown value reference, or of a variable of another type, gives NaN (0,
+  False, "" for Integer, Boolean, String).
+
+Refused, and the FMU can go on: a set of an output, of an unknown value reference, of a
+variable of another type, of a fixed parameter after ``fmi2ExitInitializationMode``, of an
+invalid value of a tunable parameter, or of anything after ``fmi2Terminate``; a step before
+``fmi2ExitInitializationMode`` or after ``fmi2Terminate``, with a step size that is not
+finite and > 0, from a communication point that is not the FMU's own time, or with a
+non-finite input.
+
+Refused, and the run is over (every later step is discarded, naming why, until
+``fmi2Reset``): invalid parameters at ``fmi2ExitInitializationMode`` (logged then, one
+message per parameter; the outputs are NaN), a step the core cannot complete (an
+``ArithmeticError``: the state became non-finite; the core keeps its state before the
+step), any other exception of the core (logged with its traceback).
+
+Tunable parameters take their new value from the next step.  The FMU state
+(``fmi2GetFMUstate``, ``fmi2SetFMUstate``, ``fmi2SerializeFMUstate``) is the slave's whole
+state: its phase and time, every variable and the core's own state (``get_state`` and
+``set_state`` of the core), serialized as JSON.
 """
 
 from __future__ import annotations
 
 from abc import abstractmethod
 import dataclasses
+from dataclasses import dataclass
+import json
 import math
 import traceback
-from typing import Callable, Sequence
+from typing import Sequence
 from xml.etree.ElementTree import Element, SubElement
 
 from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real
 from pythonfmu.default_experiment import DefaultExperiment
 from pythonfmu.enums import Fmi2Initial, Fmi2Status
+
+from .units import base_unit_attributes
 
 
 class ParameterError(ValueError):
@@ -41,22 +61,56 @@ class ParameterError(ValueError):
 
 
 _KINDS = {float: Real, int: Integer, bool: Boolean}
+_TYPE_NAMES = {float: "Real", int: "Integer", bool: "Boolean", str: "String"}
+#: What a refused read gives, by type.
+_PLACEHOLDERS = {float: math.nan, int: 0, bool: False, str: ""}
+
+# The phases of the FMI 2.0 co-simulation state machine a slave can see.
+INSTANTIATED = "instantiated"
+INITIALISATION = "initialisation mode"
+STEPPING = "step mode"
+TERMINATED = "terminated"
+_PHASES = {phase: phase for phase in (INSTANTIATED, INITIALISATION, STEPPING, TERMINATED)}
+
+#: Version of the serialized FMU state (``format`` key).
+STATE_FORMAT = 1
+
+#: Relative tolerance on ``currentCommunicationPoint`` against the FMU's own time: masters
+#: count time in their own arithmetic (integer nanoseconds, t0 + k·h), a last bit apart.
+TIME_TOLERANCE = 1e-9
+
+
+@dataclass(frozen=True)
+class _Variable:
+    """What the slave needs to know of one of its variables."""
+
+    name: str
+    kind: type
+    causality: str  # "parameter", "input" or "output"
+    tunable: bool = False
+    feedthrough: bool = False
+    group: type | None = None  # the parameter dataclass it belongs to
 
 
 class CoreSlave(Fmi2Slave):
     """Base class of this project's slaves.
 
-    A subclass registers its variables with :meth:`add_parameter`, :meth:`add_input` and
-    :meth:`add_output` and implements three hooks:
+    A subclass registers its variables with :meth:`add_parameter_group`,
+    :meth:`add_parameter`, :meth:`add_input` and :meth:`add_output` and implements three
+    hooks (four with tunable parameters):
 
     ``build_core()``
         Create the numerical core from the current parameter values; raise
-        :class:`ParameterError` for invalid ones.
+        :class:`ParameterError` for invalid ones.  The core has ``get_state()`` (JSON data)
+        and ``set_state(state)``.
     ``core_outputs()``
         Return the outputs at :attr:`time`, in registration order, as a sequence of floats.
     ``core_step(current_time, step_size)``
         Advance the core with the current inputs.  A core that cannot complete the step
         raises an ``ArithmeticError`` (or a subclass of its own) and keeps its state.
+    ``retune_core()``
+        Give the core the current values of the tunable parameters (called before the step
+        that follows a change).
 
     During initialisation mode the core is rebuilt lazily whenever a parameter changed,
     so outputs read there (for a master's initial exchange) follow the parameters.
@@ -70,38 +124,63 @@ class CoreSlave(Fmi2Slave):
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         self._units: dict[str, str] = {}
+        self._bounds: dict[str, tuple] = {}
         self._output_names: list[str] = []
         self._output_dependencies: dict[str, tuple[str, ...] | None] = {}
         self._output_values: list[float] = []
-        self._parameter_names: set[str] = set()
         self._input_names: list[str] = []
-        self._core = None
-        #: The communication point the outputs belong to [s].
-        self.time = 0.0
-        self._refusal: list[str] = []
-        self._outputs_stale = False
+        self._parameter_names: list[str] = []
+        self._variables: dict[int, _Variable] = {}
         self._output_index: dict[int, int] = {}  # value reference -> position in the outputs
         self._input_attributes: dict[int, tuple[str, bool]] = {}  # vr -> (name, feedthrough)
+        self._core = None
+        self._core_key = None  # the fixed parameters the core was built with
+        #: The communication point the outputs belong to [s].
+        self.time = 0.0
+        self._phase = INSTANTIATED
+        self._refusal: list[str] = []  # why the parameters are refused
+        self._ended: str | None = None  # why the run is over
+        self._outputs_stale = False
+        self._retune_pending = False
 
     # ------------------------------------------------------------ registration
-    def add_parameter(self, name: str, default, description: str, unit: str | None = None):
-        """Register a fixed parameter whose type follows ``default`` (float, int or bool)."""
+    def add_parameter(self, name: str, default, description: str, unit: str | None = None, *,
+                      minimum=None, maximum=None, tunable: bool = False, group=None):
+        """Register a parameter whose type follows ``default`` (float, int or bool).
+
+        Parameters
+        ----------
+        minimum, maximum : number, optional
+            Declared as ``min``/``max``.
+        tunable : bool
+            Settable between steps (``variability="tunable"``), applied from the next step.
+        group : dataclass, optional
+            The parameter group whose ``problems()`` checks a tuned value.
+        """
         setattr(self, name, default)
-        kind = _KINDS[type(default)]
-        self.register_variable(kind(name, causality=Fmi2Causality.parameter,
-                                    variability=Fmi2Variability.fixed, description=description,
-                                    setter=self._parameter_setter(name)))
-        self._parameter_names.add(name)
+        kind = type(default)
+        variability = Fmi2Variability.tunable if tunable else Fmi2Variability.fixed
+        variable = _KINDS[kind](name, causality=Fmi2Causality.parameter, variability=variability,
+                                description=description)
+        self.register_variable(variable)
+        self._variables[variable.value_reference] = _Variable(name, kind, "parameter", tunable,
+                                                              group=group)
+        self._parameter_names.append(name)
         self._note_unit(name, unit)
+        if minimum is not None or maximum is not None:
+            self._bounds[name] = (minimum, maximum)
 
     def add_parameter_group(self, group):
         """Register every field of the dataclass ``group`` as a parameter.
 
-        The fields carry their unit and description (``model_parameters.parameter``).
+        The fields carry their unit, description, range and tunability
+        (``model_parameters.parameter``).
         """
         for field in dataclasses.fields(group):
-            self.add_parameter(field.name, field.default, field.metadata["description"],
-                               field.metadata["unit"])
+            meta = field.metadata
+            self.add_parameter(field.name, field.default, meta["description"], meta["unit"],
+                               minimum=meta["min"], maximum=meta["max"], tunable=meta["tunable"],
+                               group=group)
 
     def parameter_group(self, group):
         """An instance of the dataclass ``group`` from the current parameter values."""
@@ -132,9 +211,10 @@ class CoreSlave(Fmi2Slave):
             outputs be recomputed (``core_outputs``) when next read.
         """
         setattr(self, name, start)
-        setter = self._feedthrough_setter(name) if feedthrough else None
-        variable = Real(name, causality=Fmi2Causality.input, description=description, setter=setter)
+        variable = Real(name, causality=Fmi2Causality.input, description=description)
         self.register_variable(variable)
+        self._variables[variable.value_reference] = _Variable(name, float, "input",
+                                                              feedthrough=feedthrough)
         self._input_attributes[variable.value_reference] = (name, feedthrough)
         self._input_names.append(name)
         self._note_unit(name, unit)
@@ -154,9 +234,9 @@ class CoreSlave(Fmi2Slave):
         self._output_values.append(0.0)
         self._output_dependencies[name] = None if depends_on is None else tuple(depends_on)
         variable = Real(name, causality=Fmi2Causality.output, variability=Fmi2Variability.continuous,
-                        initial=Fmi2Initial.calculated, description=description,
-                        getter=self._output_getter(index))
+                        initial=Fmi2Initial.calculated, description=description)
         self.register_variable(variable)
+        self._variables[variable.value_reference] = _Variable(name, float, "output")
         self._output_index[variable.value_reference] = index
         self._note_unit(name, unit)
 
@@ -169,25 +249,7 @@ class CoreSlave(Fmi2Slave):
         if unit is not None:
             self._units[name] = unit
 
-    def _parameter_setter(self, name) -> Callable:
-        def set_parameter(value):
-            setattr(self, name, value)
-            self._core = None  # rebuilt from the new values when next needed
-            self._refusal = []
-        return set_parameter
-
-    def _feedthrough_setter(self, name) -> Callable:
-        def set_input(value):
-            setattr(self, name, value)
-            self._outputs_stale = True
-        return set_input
-
-    def _output_getter(self, index) -> Callable:
-        def get_output():
-            self._ensure_outputs()
-            return self._output_values[index]
-        return get_output
-
+    # ------------------------------------------------------------ outputs
     def _ensure_outputs(self):
         if self._core is None:
             if not self._refusal:
@@ -195,68 +257,12 @@ class CoreSlave(Fmi2Slave):
         elif self._outputs_stale:
             self._refresh_outputs()
 
-    # ------------------------------------------------------------ fast value access
-    def get_real(self, vrs):
-        """pythonfmu's ``get_real``, reading outputs straight from the output array."""
-        self._ensure_outputs()
-        index, values = self._output_index, self._output_values
-        try:
-            return [values[index[vr]] for vr in vrs]
-        except KeyError:  # not only outputs: pythonfmu's general path
-            return super().get_real(vrs)
-
-    def set_real(self, vrs, values):
-        """pythonfmu's ``set_real``, writing inputs straight to their attributes."""
-        attributes = self._input_attributes
-        try:
-            targets = [attributes[vr] for vr in vrs]
-        except KeyError:  # not only inputs: pythonfmu's general path
-            return super().set_real(vrs, values)
-        for (name, feedthrough), value in zip(targets, values):
-            setattr(self, name, value)
-            if feedthrough:
-                self._outputs_stale = True
-
-    # ------------------------------------------------------------ model description
-    def to_xml(self, model_options=dict()) -> Element:
-        """pythonfmu's description completed with units, dependencies and InitialUnknowns."""
-        root = super().to_xml(model_options)
-        children = list(root)
-        after_cosimulation = children.index(root.find("CoSimulation")) + 1
-        unit_definitions = Element("UnitDefinitions")
-        for unit in sorted(set(self._units.values())):
-            SubElement(unit_definitions, "Unit", name=unit)
-        if len(unit_definitions):
-            root.insert(after_cosimulation, unit_definitions)
-
-        index_of = {}
-        for position, scalar in enumerate(root.find("ModelVariables"), start=1):
-            name = scalar.get("name")
-            index_of[name] = position
-            if name in self._units:
-                scalar[0].set("unit", self._units[name])
-
-        structure = root.find("ModelStructure")
-        outputs = structure.find("Outputs")
-        if outputs is not None:
-            for unknown in outputs:
-                name = self.vars[int(unknown.get("index")) - 1].name
-                depends_on = self._output_dependencies[name]
-                if depends_on is not None:
-                    unknown.set("dependencies", " ".join(str(index_of[d]) for d in depends_on))
-            initial = SubElement(structure, "InitialUnknowns")
-            for name in self._output_names:
-                SubElement(initial, "Unknown", index=str(index_of[name]))
-        return root
-
-    # ------------------------------------------------------------ FMI life cycle
-    def _log_error(self, message: str):
-        self.log(f"{self.instance_name}: {message}", Fmi2Status.error)
-
     def _prepare_core(self):
         """Build the core, or record and log why the parameters are refused."""
         try:
             self._core = self.build_core()
+            self._core_key = self._fixed_parameters()
+            self._retune_pending = False
         except ParameterError as error:
             self._refusal = [f"invalid parameter {problem}" for problem in error.problems]
         except Exception:  # never let an exception reach pythonfmu (see the module doc)
@@ -276,32 +282,268 @@ class CoreSlave(Fmi2Slave):
             self._log_error(f"internal error computing the outputs:\n{traceback.format_exc()}")
             self._output_values[:] = [math.nan] * len(self._output_values)
 
+    def _fixed_parameters(self) -> tuple:
+        return tuple(getattr(self, v.name) for v in self._variables.values()
+                     if v.causality == "parameter" and not v.tunable)
+
+    # ------------------------------------------------------------ reading values
+    def get_real(self, vrs):
+        """Values of Real variables; outputs straight from the output array."""
+        try:
+            self._ensure_outputs()
+            index, values = self._output_index, self._output_values
+            try:
+                return [values[index[vr]] for vr in vrs]
+            except KeyError:  # not only outputs
+                return self._get(vrs, float)
+        except Exception:  # never let an exception reach pythonfmu (see the module doc)
+            self._log_error(f"internal error in fmi2GetReal:\n{traceback.format_exc()}")
+            return [math.nan] * len(vrs)
+
+    def get_integer(self, vrs):
+        return self._get_safely(vrs, int)
+
+    def get_boolean(self, vrs):
+        return self._get_safely(vrs, bool)
+
+    def get_string(self, vrs):
+        return self._get_safely(vrs, str)
+
+    def _get_safely(self, vrs, kind):
+        try:
+            return self._get(vrs, kind)
+        except Exception:  # never let an exception reach pythonfmu (see the module doc)
+            self._log_error(f"internal error in fmi2Get{_TYPE_NAMES[kind]}:\n"
+                            f"{traceback.format_exc()}")
+            return [_PLACEHOLDERS[kind]] * len(vrs)
+
+    def _get(self, vrs, kind) -> list:
+        values = []
+        for vr in vrs:
+            variable = self._variables.get(vr)
+            problem = self._type_problem(variable, vr, kind)
+            if problem:
+                self._log_error(f"fmi2Get{_TYPE_NAMES[kind]}: {problem}; it reads as "
+                                f"{_PLACEHOLDERS[kind]!r}")
+                values.append(_PLACEHOLDERS[kind])
+            elif variable.causality == "output":
+                self._ensure_outputs()
+                values.append(self._output_values[self._output_index[vr]])
+            else:
+                values.append(kind(getattr(self, variable.name)))
+        return values
+
+    @staticmethod
+    def _type_problem(variable, vr, kind) -> str | None:
+        if variable is None:
+            return f"no variable has value reference {vr}"
+        if variable.kind is not kind:
+            return f"{variable.name} (value reference {vr}) is {_TYPE_NAMES[variable.kind]}"
+        return None
+
+    # ------------------------------------------------------------ setting values
+    def set_real(self, vrs, values):
+        """Set Real variables; inputs straight to their attributes."""
+        try:
+            attributes = self._input_attributes
+            try:
+                targets = [attributes[vr] for vr in vrs]
+            except KeyError:  # not only inputs
+                return self._set(vrs, values, float)
+            if self._phase is TERMINATED:
+                return self._set(vrs, values, float)
+            for (name, feedthrough), value in zip(targets, values):
+                setattr(self, name, value)
+                if feedthrough:
+                    self._outputs_stale = True
+        except Exception:  # never let an exception reach pythonfmu (see the module doc)
+            self._log_error(f"internal error in fmi2SetReal:\n{traceback.format_exc()}")
+
+    def set_integer(self, vrs, values):
+        self._set_safely(vrs, values, int)
+
+    def set_boolean(self, vrs, values):
+        self._set_safely(vrs, values, bool)
+
+    def set_string(self, vrs, values):
+        self._set_safely(vrs, values, str)
+
+    def _set_safely(self, vrs, values, kind):
+        try:
+            self._set(vrs, values, kind)
+        except Exception:  # never let an exception reach pythonfmu (see the module doc)
+            self._log_error(f"internal error in fmi2Set{_TYPE_NAMES[kind]}:\n"
+                            f"{traceback.format_exc()}")
+
+    def _set(self, vrs, values, kind):
+        """Check every value first; set them all, or none and log why."""
+        changes, problems = [], []
+        for vr, value in zip(vrs, values):
+            variable = self._variables.get(vr)
+            problem = self._type_problem(variable, vr, kind) or self._set_problem(variable, value)
+            if problem:
+                problems.append(problem)
+            else:
+                changes.append((variable, value))
+        if problems:
+            call = f"fmi2Set{_TYPE_NAMES[kind]}"
+            for problem in problems:
+                self._log_error(f"{call} refused, nothing was set: {problem}")
+            return
+        for variable, value in changes:
+            setattr(self, variable.name, value)
+            if variable.causality == "input":
+                if variable.feedthrough:
+                    self._outputs_stale = True
+            elif self._phase is STEPPING:  # a tunable parameter: the core takes it next step
+                self._retune_pending = True
+            else:
+                self._core = None  # rebuilt from the new values when next needed
+                self._refusal = []
+
+    def _set_problem(self, variable: _Variable, value) -> str | None:
+        name = variable.name
+        if variable.causality == "output":
+            return f"{name} is an output: the FMU computes it"
+        if self._phase is TERMINATED:
+            return f"{name} cannot be set after fmi2Terminate"
+        if variable.causality != "parameter" or self._phase is not STEPPING:
+            return None
+        current = getattr(self, name)
+        if not variable.tunable:
+            return (f"{name} is a fixed parameter: it can only be set before "
+                    f"fmi2ExitInitializationMode ({value!r} refused, {current!r} kept)")
+        candidate = self.parameter_group(variable.group)
+        problems = dataclasses.replace(candidate, **{name: value}).problems()
+        if problems:
+            return f"{'; '.join(problems)} ({current!r} kept)"
+        return None
+
+    # ------------------------------------------------------------ model description
+    def to_xml(self, model_options=dict()) -> Element:
+        """pythonfmu's description completed with units, ranges, dependencies,
+        InitialUnknowns and the FMU-state capabilities."""
+        root = super().to_xml(model_options)
+        cosimulation = root.find("CoSimulation")
+        cosimulation.set("canGetAndSetFMUstate", "true")
+        cosimulation.set("canSerializeFMUstate", "true")
+        children = list(root)
+        unit_definitions = Element("UnitDefinitions")
+        for unit in sorted(set(self._units.values())):
+            SubElement(SubElement(unit_definitions, "Unit", name=unit), "BaseUnit",
+                       base_unit_attributes(unit))
+        if len(unit_definitions):
+            root.insert(children.index(cosimulation) + 1, unit_definitions)
+
+        index_of = {}
+        for position, scalar in enumerate(root.find("ModelVariables"), start=1):
+            name = scalar.get("name")
+            index_of[name] = position
+            if name in self._units:
+                scalar[0].set("unit", self._units[name])
+            minimum, maximum = self._bounds.get(name, (None, None))
+            if minimum is not None:
+                scalar[0].set("min", repr(minimum))
+            if maximum is not None:
+                scalar[0].set("max", repr(maximum))
+
+        structure = root.find("ModelStructure")
+        outputs = structure.find("Outputs")
+        if outputs is not None:
+            for unknown in outputs:
+                name = self.vars[int(unknown.get("index")) - 1].name
+                depends_on = self._output_dependencies[name]
+                if depends_on is not None:
+                    unknown.set("dependencies", " ".join(str(index_of[d]) for d in depends_on))
+            initial = SubElement(structure, "InitialUnknowns")
+            for name in self._output_names:
+                SubElement(initial, "Unknown", index=str(index_of[name]))
+        return root
+
+    # ------------------------------------------------------------ FMI life cycle
+    def _log_error(self, message: str):
+        self.log(f"{self.instance_name}: {message}", Fmi2Status.error)
+
     def setup_experiment(self, start_time: float, stop_time=None, tolerance=None):
-        self.time = start_time
-        self._outputs_stale = True
+        try:
+            if self._phase is not INSTANTIATED:
+                self._log_error(f"fmi2SetupExperiment refused in {self._phase}: it belongs "
+                                "before fmi2EnterInitializationMode")
+                return
+            self.time = start_time
+            self._outputs_stale = True
+        except Exception:  # never let an exception reach pythonfmu (see the module doc)
+            self._log_error(f"internal error in fmi2SetupExperiment:\n{traceback.format_exc()}")
+
+    def enter_initialization_mode(self):
+        try:
+            if self._phase is not INSTANTIATED:
+                self._log_error(f"fmi2EnterInitializationMode refused in {self._phase}")
+                return
+            self._phase = INITIALISATION
+        except Exception:  # never let an exception reach pythonfmu (see the module doc)
+            self._log_error(f"internal error in fmi2EnterInitializationMode:\n"
+                            f"{traceback.format_exc()}")
 
     def exit_initialization_mode(self):
-        if self._core is None and not self._refusal:
-            self._prepare_core()
+        try:
+            if self._phase is not INITIALISATION:
+                self._log_error(f"fmi2ExitInitializationMode refused in {self._phase}: "
+                                "call fmi2EnterInitializationMode first")
+                return
+            if self._core is None and not self._refusal:
+                self._prepare_core()
+            self._phase = STEPPING
+        except Exception:  # never let an exception reach pythonfmu (see the module doc)
+            self._log_error(f"internal error in fmi2ExitInitializationMode:\n"
+                            f"{traceback.format_exc()}")
 
-    def do_step(self, current_time: float, step_size: float) -> bool:
+    def terminate(self):
+        self._phase = TERMINATED
+
+    def _step_problem(self, current_time: float, step_size: float) -> str | None:
+        if self._phase is INSTANTIATED:
+            return ("the instance is not initialised: fmi2EnterInitializationMode and "
+                    "fmi2ExitInitializationMode come first")
+        if self._phase is INITIALISATION:
+            return "the instance is in initialisation mode: fmi2ExitInitializationMode comes first"
+        if self._phase is TERMINATED:
+            return ("the instance was terminated (fmi2Terminate): only fmi2Reset or "
+                    "fmi2FreeInstance may follow")
         if self._refusal:
-            self._log_error(f"step from t = {current_time:.9g} s refused: "
-                            + "; ".join(self._refusal))
-            return False
+            return "; ".join(self._refusal)
+        if self._ended:
+            return f"the run is over: {self._ended}; fmi2Reset starts a new one"
+        if not (math.isfinite(step_size) and step_size > 0.0):
+            return f"communicationStepSize = {step_size!r} s must be finite and > 0"
+        if not (math.isfinite(current_time)
+                and abs(current_time - self.time) <= TIME_TOLERANCE * max(1.0, abs(self.time))):
+            return (f"currentCommunicationPoint = {current_time!r} s is not this FMU's time "
+                    f"{self.time!r} s (the previous communication point plus its step size)")
         for name in self._input_names:
             value = getattr(self, name)
             if not math.isfinite(value):
-                self._log_error(f"input {name} = {value!r} is not finite at "
-                                f"t = {current_time:.9g} s; step discarded")
-                return False
+                return f"input {name} = {value!r} is not finite at t = {current_time:.9g} s"
+        return None
+
+    def do_step(self, current_time: float, step_size: float) -> bool:
         try:
-            self.core_step(current_time, step_size)
-        except ArithmeticError as error:
-            self._log_error(f"step from t = {current_time:.9g} s (h = {step_size:.9g} s) "
-                            f"discarded: {error}")
-            return False
+            problem = self._step_problem(current_time, step_size)
+            if problem:
+                self._log_error(f"step from t = {current_time:.9g} s refused: {problem}")
+                return False
+            if self._retune_pending:
+                self.retune_core()
+                self._retune_pending = False
+            try:
+                self.core_step(current_time, step_size)
+            except ArithmeticError as error:
+                self._ended = f"the step from t = {current_time:.9g} s failed ({error})"
+                self._log_error(f"step from t = {current_time:.9g} s (h = {step_size:.9g} s) "
+                                f"discarded: {error}")
+                return False
         except Exception:  # never let an exception reach pythonfmu (see the module doc)
+            self._ended = f"an internal error in the step from t = {current_time:.9g} s"
             self._log_error(f"internal error in the step from t = {current_time:.9g} s; step "
                             f"discarded:\n{traceback.format_exc()}")
             return False
@@ -309,6 +551,76 @@ class CoreSlave(Fmi2Slave):
         self.time = current_time + step_size
         self._outputs_stale = True
         return True
+
+    # ------------------------------------------------------------ FMU state
+    def _get_fmu_state(self):
+        """The whole state, as JSON-ready data (pythonfmu keeps the object as the FMU state)."""
+        try:
+            return {
+                "format": STATE_FORMAT, "model": type(self).__name__, "phase": self._phase,
+                "time": self.time, "refusal": list(self._refusal), "ended": self._ended,
+                "values": {name: getattr(self, name)
+                           for name in (*self._parameter_names, *self._input_names)},
+                "outputs": list(self._output_values), "outputs_stale": self._outputs_stale,
+                "retune_pending": self._retune_pending,
+                "core": None if self._core is None else self._core.get_state(),
+            }
+        except Exception:  # never let an exception reach pythonfmu (see the module doc)
+            self._log_error(f"internal error in fmi2GetFMUstate:\n{traceback.format_exc()}")
+            return None
+
+    def _set_fmu_state(self, state):
+        try:
+            problem = self._state_problem(state)
+            if problem:
+                self._log_error(f"fmi2SetFMUstate refused, nothing changed: {problem}")
+                return
+            for name, value in state["values"].items():
+                setattr(self, name, value)
+            if state["core"] is None:
+                self._core = None
+            else:
+                if self._core is None or self._core_key != self._fixed_parameters():
+                    self._core = self.build_core()
+                    self._core_key = self._fixed_parameters()
+                self._core.set_state(state["core"])
+                self.retune_core()
+            self._phase = _PHASES[state["phase"]]  # the constant itself: phases compare by identity
+            self.time = state["time"]
+            self._refusal = list(state["refusal"])
+            self._ended = state["ended"]
+            self._output_values[:] = state["outputs"]
+            self._outputs_stale = state["outputs_stale"]
+            self._retune_pending = state["retune_pending"]
+        except Exception:  # never let an exception reach pythonfmu (see the module doc)
+            self._ended = "an FMU state could not be restored"
+            self._log_error(f"internal error in fmi2SetFMUstate; the run is over:\n"
+                            f"{traceback.format_exc()}")
+
+    def _state_problem(self, state) -> str | None:
+        if not isinstance(state, dict) or state.get("format") != STATE_FORMAT:
+            return "not an FMU state of this FMU (unreadable, or of another version)"
+        if state.get("model") != type(self).__name__:
+            return f"a state of {state.get('model')}, not of {type(self).__name__}"
+        if state.get("phase") not in _PHASES or set(state["values"]) != {
+                *self._parameter_names, *self._input_names}:
+            return "a state of another build of this FMU (its variables differ)"
+        return None
+
+    @staticmethod
+    def _fmu_state_to_bytes(state) -> bytes:
+        """JSON, floats exactly (``repr``), NaN and infinities as JSON's extensions."""
+        try:
+            return json.dumps(state).encode("utf-8")
+        except Exception:  # never let an exception reach pythonfmu: an empty, unreadable state
+            return b""
+
+    @staticmethod
+    def _fmu_state_from_bytes(data: bytes):
+        try:
+            return json.loads(data.decode("utf-8"))
+        except Exception:  # never let an exception reach pythonfmu: fmi2SetFMUstate refuses it
+            return None
 
     # ------------------------------------------------------------ hooks
     @abstractmethod
@@ -322,3 +634,6 @@ class CoreSlave(Fmi2Slave):
     @abstractmethod
     def core_step(self, current_time: float, step_size: float):
         """Advance the core by one communication step with the current inputs."""
+
+    def retune_core(self):
+        """Give the core the current values of the tunable parameters (none by default)."""

@@ -40,14 +40,14 @@ class RigidArmParameters:
         Payload point mass at link 2's tip [kg].
     """
 
-    L1: float = parameter(4.5, "m", "Length of link 1")
-    L2: float = parameter(4.5, "m", "Length of link 2")
-    rho1: float = parameter(0.335, "kg/m", "Linear mass density of link 1")
-    rho2: float = parameter(0.335, "kg/m", "Linear mass density of link 2")
-    Ja1: float = parameter(10.0, "kg.m2", "Reflected actuator inertia of joint 1")
-    Ja2: float = parameter(10.0, "kg.m2", "Reflected actuator inertia of joint 2")
-    mh2: float = parameter(0.0, "kg", "Point mass of the elbow hub at link 1's tip")
-    mp: float = parameter(0.0, "kg", "Point payload mass at link 2's tip")
+    L1: float = parameter(4.5, "m", "Length of link 1", minimum=0.0)
+    L2: float = parameter(4.5, "m", "Length of link 2", minimum=0.0)
+    rho1: float = parameter(0.335, "kg/m", "Linear mass density of link 1", minimum=0.0)
+    rho2: float = parameter(0.335, "kg/m", "Linear mass density of link 2", minimum=0.0)
+    Ja1: float = parameter(10.0, "kg.m2", "Reflected actuator inertia of joint 1", minimum=0.0)
+    Ja2: float = parameter(10.0, "kg.m2", "Reflected actuator inertia of joint 2", minimum=0.0)
+    mh2: float = parameter(0.0, "kg", "Point mass of the elbow hub at link 1's tip", minimum=0.0)
+    mp: float = parameter(0.0, "kg", "Point payload mass at link 2's tip", minimum=0.0)
 
     def problems(self) -> list[str]:
         """Return one message per invalid parameter (empty when all are valid)."""

@@ -11,6 +11,9 @@ every step of the controller.
 
 import math
 
+#: |sin θ₂| at or below which the Jacobian is taken as singular.
+SINGULAR = 1e-12
+
 
 class PlanarKinematics:
     """Forward and inverse kinematics of a planar two-link arm.
@@ -52,9 +55,17 @@ class PlanarKinematics:
         return theta1, theta2
 
     def joint_rates(self, theta1: float, theta2: float, vx: float, vy: float):
-        """θ̇ = J⁻¹(θ) v [rad/s]: the joint rates that move the tip at (vx, vy)."""
+        """θ̇ = J⁻¹(θ) v [rad/s]: the joint rates that move the tip at (vx, vy).
+
+        At a singular configuration (|sin θ₂| below 1e-12: the arm stretched or folded, as
+        for an out-of-reach point projected by :meth:`inverse`) J has rank one and the
+        least-squares rates of least norm are taken instead: θ̇ = J⁺v = Jᵀv / ‖J‖²_F.
+        """
         _, (j11, j12, j21, j22) = self.forward_and_jacobian(theta1, theta2)
         det = j11 * j22 - j12 * j21  # = L1 L2 sin θ₂
+        if abs(det) <= SINGULAR * self.L1 * self.L2:
+            norm2 = j11 * j11 + j12 * j12 + j21 * j21 + j22 * j22
+            return ((j11 * vx + j21 * vy) / norm2, (j12 * vx + j22 * vy) / norm2)
         return ((j22 * vx - j12 * vy) / det, (-j21 * vx + j11 * vy) / det)
 
 
