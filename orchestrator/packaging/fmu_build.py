@@ -144,11 +144,16 @@ def bundled_package(fmu: Path) -> str:
     return entry.removesuffix(ENTRY_SUFFIX)
 
 
+#: Appended to every FMU's documentation: the FMI contract of the shared slave layer.
+CONTRACT_README = ("shared", "fmi_slave_support", "README.md")
+
+
 def _documentation(source: FmuSource, destination: Path) -> Path:
-    readme = source.folder / "README.md"
+    """``documentation/index.html``: the FMU's README, then the shared FMI contract."""
     folder = destination / "documentation"
     folder.mkdir()
-    text = readme.read_text(encoding="utf-8") if readme.exists() else source.model
+    parts = [source.folder / "README.md", fmus_folder().joinpath(*CONTRACT_README)]
+    text = "\n\n".join(part.read_text(encoding="utf-8") for part in parts)
     (folder / "index.html").write_text(
         f"<!DOCTYPE html>\n<html><head><meta charset=\"utf-8\"><title>{source.model}</title></head>"
         f"<body><pre>{html.escape(text)}</pre></body></html>\n", encoding="utf-8")

@@ -12,11 +12,12 @@ from typing import Callable
 
 import numpy as np
 
-from flexible_robot_cosim.fmus.estimator import StateEstimator
-from flexible_robot_cosim.fmus.flexible_robot import FlexibleRobotPlant
-from flexible_robot_cosim.fmus.fuzzy_controller import ControllerParameters, FuzzyController
-from flexible_robot_cosim.fmus.square_trajectory import SquarePath
 from flexible_robot_cosim.orchestrator.packaging.fmu_build import FMU_SOURCES
+
+from .independent.controller import controller_outputs
+from .independent.estimator import estimator_outputs
+from .independent.plant import plant_outputs
+from .independent.trajectory import square_outputs
 
 
 @dataclass(frozen=True)
@@ -27,11 +28,12 @@ class ConformanceCase:
     ----------
     model : str
         Model name, a key of ``FMU_SOURCES``.
-    core_reference : callable
-        ``(times, inputs) -> outputs``: the core called directly on the input table of the
-        cross-check pair; ``inputs[k]`` applies at ``times[k]`` and is held over
-        ``[times[k], times[k+1]]``; ``outputs[k]`` is the output row at ``times[k]``, read
-        after ``inputs[k]`` is set (so it includes any direct feedthrough).
+    reference : callable
+        ``(times, inputs) -> outputs``: the independent implementation
+        (:mod:`tests.conformance.independent`) on the input table of the cross-check pair,
+        with the case's start values; ``inputs[k]`` applies at ``times[k]`` and is held
+        over ``[times[k], times[k+1]]``; ``outputs[k]`` is the output row at ``times[k]``,
+        read after ``inputs[k]`` is set (so it includes any direct feedthrough).
     make_inputs : callable
         ``times -> inputs``: the input table written to ``<Model>_in.csv``.
     bad_parameters : list of (name, value)
@@ -59,7 +61,7 @@ class ConformanceCase:
     """
 
     model: str
-    core_reference: Callable
+    reference: Callable
     make_inputs: Callable
     bad_parameters: list = field(default_factory=list)
     start_values: dict = field(default_factory=dict)
@@ -92,31 +94,11 @@ class ConformanceCase:
         return self.folder / f"{self.model}_ref.csv"
 
 
-def _plant_reference(times, inputs):
-    plant = FlexibleRobotPlant()
-    rows = [plant.outputs()]
-    for k in range(len(times) - 1):
-        plant.step(inputs[k][0], inputs[k][1], times[k + 1] - times[k])
-        rows.append(plant.outputs())
-    return np.array(rows)
-
-
 def _plant_inputs(times):
     """Torques that excite both joints and both modes: steps, a chirp and a reversal."""
     tau1 = np.where(times < 0.25, 20.0, -15.0) + 5.0 * np.sin(2 * np.pi * (2 + 8 * times) * times)
     tau2 = 8.0 * np.sin(2 * np.pi * 3.0 * times) - np.where(times > 0.6, 10.0, 0.0)
     return np.column_stack([tau1, tau2])
-
-
-def _estimator_reference(times, inputs):
-    estimator = StateEstimator()
-    rows = []
-    for k in range(len(times)):
-        z = tuple(inputs[k, :4])
-        rows.append(estimator.estimate(z))
-        if k + 1 < len(times):
-            estimator.step(z, inputs[k, 4], inputs[k, 5], times[k + 1] - times[k])
-    return np.array(rows)
 
 
 def _estimator_inputs(times):
@@ -135,35 +117,19 @@ def _estimator_inputs(times):
 CONTROLLER_START = {"fls": True, "lqg": True}
 
 
-def _controller_reference(times, inputs):
-    controller = FuzzyController(params=ControllerParameters(**CONTROLLER_START))
-    rows = []
-    for k in range(len(times)):
-        rows.append(controller.outputs(inputs[k]))
-        if k + 1 < len(times):
-            controller.step(inputs[k], times[k + 1] - times[k])
-    return np.array(rows)
-
-
 def _controller_inputs(times):
     """The square's reference, estimates near it, and deflections sweeping the FLS universe."""
-    path = SquarePath()
-    reference = np.array([path.at(t + 9.6)[:4] for t in times])  # around the first corner
+    reference = square_outputs(times + 9.6)[:, :4]  # around the first corner
     angles = np.column_stack([-0.93 + 0.02 * np.sin(5 * times), 0.28 + 0.03 * np.cos(4 * times)])
     rates = np.column_stack([0.1 * np.cos(5 * times), -0.12 * np.sin(4 * times)])
     deflections = np.column_stack([1.1 * np.sin(7 * times), 0.9 * np.sin(11 * times + 1.0)])
     return np.column_stack([reference, angles, rates, deflections])
 
 
-def _trajectory_reference(times, inputs):
-    path = SquarePath()
-    return np.array([path.at(t) for t in times])
-
-
 CASES = [
     ConformanceCase(
         model="FlexibleRobot",
-        core_reference=_plant_reference,
+        reference=lambda times, inputs: plant_outputs(times, inputs),
         make_inputs=_plant_inputs,
         bad_parameters=[("L1", 0.0), ("L2", -4.5), ("EI1", 0.0), ("EI2", -1.0),
                         ("rho1", 0.0), ("rho2", -0.3), ("Ja1", -1.0), ("Ja2", -10.0),
@@ -181,7 +147,7 @@ CASES = [
     ),
     ConformanceCase(
         model="Estimator",
-        core_reference=_estimator_reference,
+        reference=estimator_outputs,
         make_inputs=_estimator_inputs,
         bad_parameters=[("sigma_theta", 0.0), ("sigma_omega", -2e-2), ("p0", 0.0), ("mode", 3),
                         ("alpha_max", 0.9), ("n_scale", 1.5), ("window", 0), ("L1", 0.0),
@@ -193,7 +159,7 @@ CASES = [
     ),
     ConformanceCase(
         model="FuzzyController",
-        core_reference=_controller_reference,
+        reference=lambda times, inputs: controller_outputs(inputs, **CONTROLLER_START),
         make_inputs=_controller_inputs,
         bad_parameters=[("Kp", -1.0), ("Kd", -1.0), ("Ks", -15.0), ("Kn", float("nan")),
                         ("law", 2), ("elbow", 0), ("q_theta", 0.0), ("q_omega", -1.0),
@@ -207,7 +173,7 @@ CASES = [
     ),
     ConformanceCase(
         model="SquareTrajectory",
-        core_reference=_trajectory_reference,
+        reference=lambda times, inputs: square_outputs(times),
         make_inputs=lambda times: np.empty((len(times), 0)),
         bad_parameters=[("side", 0.0), ("side", -12.6), ("T_side", 0.0), ("cx", float("nan")),
                         ("t_start", float("inf"))],

@@ -1,8 +1,13 @@
 """Write the FMI Cross-Check pair ``<Model>_in.csv`` / ``<Model>_ref.csv``.
 
-Regenerate every pair (after a deliberate change of a core) with::
+The reference is computed by the independent implementation of each case
+(:mod:`tests.conformance.independent`), never by the code under test.  Regenerate every
+pair (after a deliberate change of the model, in MODEL.md and the independent
+implementation alike) with::
 
     python -m tests.conformance.reference
+
+and review ``git diff fmus/*/*.csv``: no test ever writes these files.
 """
 
 from __future__ import annotations
@@ -29,13 +34,18 @@ def _write(path, header, columns):
             stream.write(",".join(repr(float(v)) for v in row) + "\n")
 
 
+def cross_check_times():
+    """The communication points of the cross-check run."""
+    return np.arange(STEPS + 1) * STEP
+
+
 def write_pair(case: ConformanceCase, fmu):
-    """Compute the reference with the core alone and write both CSV files."""
+    """Compute the reference with the independent implementation and write both CSV files."""
     inputs, outputs = input_and_output_names(fmu)
-    times = np.arange(STEPS + 1) * STEP
+    times = cross_check_times()
     table = case.make_inputs(times)
     _write(case.input_csv, ["time", *inputs], [times, table])
-    _write(case.reference_csv, ["time", *outputs], [times, case.core_reference(times, table)])
+    _write(case.reference_csv, ["time", *outputs], [times, case.reference(times, table)])
 
 
 if __name__ == "__main__":

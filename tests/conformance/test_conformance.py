@@ -7,6 +7,7 @@ of its own in a venv where nothing of the project is importable (:mod:`tests.cle
 
 from __future__ import annotations
 
+import html
 import shutil
 import subprocess
 import sys
@@ -26,6 +27,7 @@ from tests.clean_room.checks import read_csv
 from tests.clean_room_venv import clean_environment
 
 from .cases import CASES
+from .reference import cross_check_times
 
 case_ids = [case.model for case in CASES]
 
@@ -194,11 +196,15 @@ def test_fmu_in_the_clean_room(case, fmu, clean_room, check):
     clean_room.check(check, **case.spec(fmu))
 
 
-def test_reference_file_matches_the_core_called_directly(case):
-    header, reference = read_csv(case.reference_csv)
+def test_the_cross_check_pair_is_what_the_independent_implementation_gives(case):
+    """Recomputed here, never written: ``python -m tests.conformance.reference`` does that."""
     _, inputs = read_csv(case.input_csv)
-    outputs = case.core_reference(inputs[:, 0], inputs[:, 1:])
-    np.testing.assert_allclose(outputs, reference[:, 1:], rtol=1e-10, atol=1e-10)
+    times = cross_check_times()
+    np.testing.assert_array_equal(inputs[:, 0], times)
+    np.testing.assert_array_equal(inputs[:, 1:], case.make_inputs(times).reshape(len(times), -1))
+    _, reference = read_csv(case.reference_csv)
+    np.testing.assert_allclose(case.reference(times, inputs[:, 1:]), reference[:, 1:],
+                               rtol=1e-13, atol=1e-15)
 
 
 @pytest.mark.parametrize("case", [c for c in CASES if c.seed_parameter],
@@ -293,3 +299,12 @@ def test_two_builds_of_one_fmu_side_by_side_each_behave_as_built(built_fmus, cle
     original = built_fmus["SquareTrajectory"]
     assert bundled_package(halved) != bundled_package(original)
     clean_room.check("builds_side_by_side", fmus=[str(original), str(halved)])
+
+
+def test_the_fmu_documentation_holds_its_readme_and_the_fmi_contract(case, fmu):
+    with zipfile.ZipFile(fmu) as archive:
+        page = archive.read("documentation/index.html").decode("utf-8")
+    title = (case.folder / "README.md").read_text(encoding="utf-8").splitlines()[0]
+    assert html.escape(title) in page
+    assert "The FMI 2.0 contract every FMU of this project keeps" in page
+    assert "What pythonfmu 0.7 cannot express, and why" in page

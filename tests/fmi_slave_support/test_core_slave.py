@@ -16,6 +16,12 @@ class _Core:
             raise self.fail_with
         self.value += 1.0
 
+    def get_state(self):
+        return {"value": self.value}
+
+    def set_state(self, state):
+        self.value = state["value"]
+
 
 class _Probe(CoreSlave):
     def __init__(self, fail_with=None, **kwargs):
@@ -45,9 +51,15 @@ def _errors(slave):
     return [(m.status, m.category, m.msg) for m in slave.log_queue if m.status == Fmi2Status.error]
 
 
-def test_an_internal_error_in_a_step_is_logged_with_category_and_discards():
-    slave = _Probe(fail_with=RuntimeError("boom"), instance_name="probe")
+def _initialised(slave, start_time=0.0):
+    slave.setup_experiment(start_time)
+    slave.enter_initialization_mode()
     slave.exit_initialization_mode()
+    return slave
+
+
+def test_an_internal_error_in_a_step_is_logged_with_category_and_discards():
+    slave = _initialised(_Probe(fail_with=RuntimeError("boom"), instance_name="probe"), 0.5)
     assert slave.do_step(0.5, 0.1) is False
     (status, category, message), = _errors(slave)
     assert category == "logStatusError" and "internal error" in message and "boom" in message
@@ -55,18 +67,42 @@ def test_an_internal_error_in_a_step_is_logged_with_category_and_discards():
 
 
 def test_an_arithmetic_error_is_a_discarded_step_and_the_state_is_kept():
-    slave = _Probe(fail_with=FloatingPointError("went non-finite"), instance_name="probe")
-    slave.exit_initialization_mode()
+    slave = _initialised(_Probe(fail_with=FloatingPointError("went non-finite"),
+                                instance_name="probe"))
     before = slave.get_real([_vr(slave, "y")])
     assert slave.do_step(0.0, 0.1) is False
     assert "went non-finite" in _errors(slave)[0][2]
     assert slave.get_real([_vr(slave, "y")]) == before
+    # The run is over: later steps are refused naming why, until a reset.
+    assert slave.do_step(0.0, 0.1) is False
+    assert "the run is over: the step from t = 0 s failed (went non-finite)" in _errors(slave)[-1][2]
+
+
+def test_an_fmu_state_survives_json_and_restores_the_core():
+    slave = _initialised(_Probe(instance_name="probe"))
+    assert slave.do_step(0.0, 0.1)
+    state = slave._get_fmu_state()
+    restored = slave._fmu_state_from_bytes(slave._fmu_state_to_bytes(state))
+    assert restored == state
+    assert slave.do_step(0.1, 0.1) and slave.get_real([_vr(slave, "y")]) == [3.0]
+    slave._set_fmu_state(restored)
+    assert slave.time == 0.1 and slave.get_real([_vr(slave, "y")]) == [2.0]
+    assert slave.do_step(0.1, 0.1) and slave.get_real([_vr(slave, "y")]) == [3.0]
+
+
+def test_a_state_of_another_model_is_refused_and_nothing_changes():
+    slave = _initialised(_Probe(instance_name="probe"))
+    state = {**slave._get_fmu_state(), "model": "Other"}
+    assert slave.do_step(0.0, 0.1)
+    slave._set_fmu_state(state)
+    assert "a state of Other, not of _Probe" in _errors(slave)[-1][2]
+    assert slave.time == 0.1
 
 
 def test_refused_parameters_give_nan_outputs_and_refused_steps():
     slave = _Probe(instance_name="probe")
     slave.gain = -2.0
-    slave.exit_initialization_mode()
+    _initialised(slave)
     assert math.isnan(slave.get_real([_vr(slave, "y")])[0])
     assert slave.do_step(0.0, 0.1) is False
     messages = [m for _, _, m in _errors(slave)]
@@ -75,8 +111,6 @@ def test_refused_parameters_give_nan_outputs_and_refused_steps():
 
 
 def test_a_healthy_step_advances_time_and_outputs():
-    slave = _Probe(instance_name="probe")
-    slave.setup_experiment(2.0)
-    slave.exit_initialization_mode()
+    slave = _initialised(_Probe(instance_name="probe"), 2.0)
     assert slave.do_step(2.0, 0.25) is True
     assert slave.time == 2.25 and slave.get_real([_vr(slave, "y")]) == [2.0]
