@@ -134,8 +134,17 @@ its `sys.base_prefix`, `PYTHONPATH` the site-packages holding the packages of se
   every step with `fmi2Discard`. A non-finite input or a diverging state discards the step
   with a message naming it and the simulated time. No Python exception ever leaves an FMU
   (pythonfmu would turn it into `fmi2Fatal` and corrupt the interpreter).
-- `canGetAndSetFMUstate` is false: the filters' covariances and the noise generators are
-  internal state that pythonfmu's default state handling would not save.
-- The Estimator and the FuzzyController have direct feedthrough (declared in
+- `canGetAndSetFMUstate` and `canSerializeFMUstate` are true: the FMU state is the whole
+  state (noise generators, filter covariance and residual window, controller integrators),
+  serialized as JSON; a rerun from a restored state is bit-identical.
+- Misuse (a fixed parameter set after initialisation, a set of an output or of an unknown
+  value reference, a step outside step mode or with a bad step size or time) is refused
+  and logged, never fatal; pythonfmu cannot return `fmi2Error`, so refused sets return OK
+  and refused steps `fmi2Discard`. Each FMU's `documentation/index.html` has the full table
+  and pythonfmu's limits.
+- Tunable: the plant's noise levels and the controller's gains (`Kp`, `Kd`, `Ks`, `Kn`,
+  `pid_omega`, `pid_zeta`), taken from the next step. Any communication step size works
+  (the plant sub-steps to at most 1 ms).
+- The Estimator and the FuzzyController have direct feedthrough (declared exactly in
   `ModelStructure`); the plant and the trajectory have none.
 """
