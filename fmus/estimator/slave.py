@@ -1,6 +1,6 @@
-"""FMI 2.0 co-simulation slave ``Estimator``: maps MODEL.md §3's variables onto the core."""
+"""The co-simulation slave ``Estimator``: maps MODEL.md §3's variables onto the core."""
 
-from ..shared.fmi_slave_support import CoreSlave
+from ..shared.fmi_slave_support import SlaveLogic
 from .kalman import FilterParameters, PriorEstimate, StateEstimator
 from ..shared.rigid_arm import RigidArmParameters
 
@@ -25,7 +25,7 @@ _OUTPUTS = {
 }
 
 
-class Estimator(CoreSlave):
+class Estimator(SlaveLogic):
     """Joint-state estimator of Green & Sasiadek: pass-through, EKF or fuzzy adaptive EKF."""
 
     description = ("Rigid-link EKF / fuzzy-logic adaptive EKF (FLAEKF) of the joint angles and "

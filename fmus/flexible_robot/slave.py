@@ -1,6 +1,6 @@
-"""FMI 2.0 co-simulation slave ``FlexibleRobot``: maps MODEL.md §1's variables onto the core."""
+"""The co-simulation slave ``FlexibleRobot``: maps MODEL.md §1's variables onto the core."""
 
-from ..shared.fmi_slave_support import CoreSlave
+from ..shared.fmi_slave_support import SlaveLogic
 from .dynamics import ArmParameters
 from .plant import FlexibleRobotPlant, InitialState, IntegrationSettings, NoiseParameters
 
@@ -26,7 +26,7 @@ _OUTPUTS = {
 }
 
 
-class FlexibleRobot(CoreSlave):
+class FlexibleRobot(SlaveLogic):
     """Planar two-link flexible arm on a stationary spacecraft (Green & Sasiadek)."""
 
     description = "Flexible two-link robot arm: one assumed clamped-free mode per link, exact Lagrangian, RK4"

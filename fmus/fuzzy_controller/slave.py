@@ -1,6 +1,6 @@
-"""FMI 2.0 co-simulation slave ``FuzzyController``: maps MODEL.md §4's variables onto the core."""
+"""The co-simulation slave ``FuzzyController``: maps MODEL.md §4's variables onto the core."""
 
-from ..shared.fmi_slave_support import CoreSlave
+from ..shared.fmi_slave_support import SlaveLogic
 from .control_law import INPUT_NAMES, ControllerParameters, FuzzyController as Law
 from ..shared.rigid_arm import RigidArmParameters
 
@@ -30,7 +30,7 @@ _OUTPUTS = {
 _PARAMETER_GROUPS = (ControllerParameters, RigidArmParameters)
 
 
-class FuzzyController(CoreSlave):
+class FuzzyController(SlaveLogic):
     """Jacobian-transpose PD with fuzzy vibration suppression and an LQG term (or a joint PID)."""
 
     description = ("Jacobian-transpose PD / joint PID control of the flexible arm's tip, with "

@@ -1,6 +1,6 @@
-"""FMI 2.0 co-simulation slave ``SquareTrajectory``: MODEL.md §2's reference as outputs of time."""
+"""The co-simulation slave ``SquareTrajectory``: MODEL.md §2's reference as outputs of time."""
 
-from ..shared.fmi_slave_support import CoreSlave
+from ..shared.fmi_slave_support import SlaveLogic
 from .square import SquareParameters, SquarePath
 
 _OUTPUTS = {
@@ -13,7 +13,7 @@ _OUTPUTS = {
 }
 
 
-class SquareTrajectory(CoreSlave):
+class SquareTrajectory(SlaveLogic):
     """The 12.6 m square of Green & Sasiadek, traced with a quintic time law."""
 
     description = ("Square end-effector reference, counter-clockwise from the lower-right corner, "

@@ -1,4 +1,5 @@
-"""Build the project's FMUs with pythonfmu, each carrying its own code under a private name.
+"""Build the project's FMUs, FMI 2.0 with pythonfmu and FMI 3.0 with pythonfmu3, each
+carrying its own code under a private name.
 
 pythonfmu puts an FMU's ``resources/`` on ``sys.path`` and imports its entry module by
 name, and Python caches modules by name: a module of the same name already imported in the
@@ -18,7 +19,9 @@ package* whose name carries the model and a hash of everything bundled::
 
 The modules import each other relatively, so the copy runs exactly as the source tree
 does; no two FMUs, no two different builds of one FMU and no host package share a module
-in one process.  The FMU also carries its README as ``documentation/index.html``.
+in one process.  Both versions bundle the same code but for the FMI wrapper
+(``shared/fmi_slave_support/fmi2.py`` or ``fmi3.py``); the entry module composes the FMU's
+model class with it.  The FMU also carries its README as ``documentation/index.html``.
 """
 
 from __future__ import annotations
@@ -34,7 +37,11 @@ import sys
 import tempfile
 import zipfile
 
-from pythonfmu.builder import FmuBuilder
+#: The FMI versions built, with the folder each goes to under the build directory.
+FMI_VERSIONS = {2: "fmus", 3: "fmus3"}
+
+#: The FMI wrapper module of each version, in ``shared/fmi_slave_support/``.
+_WRAPPERS = {2: "fmi2.py", 3: "fmi3.py"}
 
 #: The package whose subtree the FMUs bundle.
 FMUS_PACKAGE = "flexible_robot_cosim.fmus"
@@ -72,19 +79,24 @@ class FmuSource:
         """The FMU's source folder."""
         return fmus_folder() / self.package
 
-    def bundled_files(self, root: Path | None = None) -> dict[str, Path]:
+    def bundled_files(self, root: Path | None = None, fmi_version: int = 2) -> dict[str, Path]:
         """Every module the FMU bundles: ``{path inside the private package: source file}``.
 
         Parameters
         ----------
         root : Path, optional
             A folder laid out as :data:`FMUS_PACKAGE` to build from (default: the installed one).
+        fmi_version : int
+            2 or 3: the other version's wrapper is left out.
         """
         root = fmus_folder() if root is None else Path(root)
+        other = {f"shared/fmi_slave_support/{module}" for version, module in _WRAPPERS.items()
+                 if version != fmi_version}
         files = {"__init__.py": root / "__init__.py", "shared/__init__.py": root / "shared" / "__init__.py"}
         for subpackage in (self.package, *(f"shared/{name}" for name in self.shared)):
             for module in sorted((root / subpackage).glob("*.py")):
-                files[f"{subpackage}/{module.name}"] = module
+                if f"{subpackage}/{module.name}" not in other:
+                    files[f"{subpackage}/{module.name}"] = module
         return files
 
 
@@ -113,10 +125,30 @@ FMU_SOURCES = {
 #: Suffix of the entry module beside the private package (``slavemodule.txt`` names it).
 ENTRY_SUFFIX = "_entry"
 
-#: The entry module: the slave class, imported from the private package.
-_ENTRY_MODULE = '''"""pythonfmu's entry module of this {model} build: the slave class of the bundled package."""
+#: The entry module of each version: the model class of the private package composed with
+#: the version's wrapper (pythonfmu3 finds the class by ``Fmi3Slave`` among its bases).
+_ENTRY_CLASS = {
+    2: '''from {package}.shared.fmi_slave_support import fmi2 as _fmi
+from {package}.{subpackage} import slave as _model
 
-from {package}.{subpackage}.slave import {model}
+
+class {model}(_model.{model}, _fmi.Fmi2Adapter):
+    """{model} on pythonfmu's FMI 2.0 Fmi2Slave."""
+''',
+    3: '''from pythonfmu3 import Fmi3Slave
+
+from {package}.shared.fmi_slave_support import fmi3 as _fmi
+from {package}.{subpackage} import slave as _model
+
+
+class {model}(_model.{model}, _fmi.Fmi3Adapter, Fmi3Slave):
+    """{model} on pythonfmu3's FMI 3.0 Fmi3Slave."""
+''',
+}
+
+_ENTRY_MODULE = '''"""The entry module of this FMI {version}.0 {model} build: the model class of the bundled package."""
+
+{entry_class}
 
 # pythonfmu 0.7 (findClass in PySlaveInstance.cpp) executes this file again in this module's
 # namespace at every fmi2Instantiate, then releases a reference to that namespace which it
@@ -127,9 +159,11 @@ globals().setdefault("_namespace_references", []).append(globals())
 '''
 
 
-def private_package_name(source: FmuSource, files: dict[str, Path], requirements: str) -> str:
-    """``_<package>_<hash>``: the FMU's package name, unique to its model and content."""
-    digest = hashlib.sha256(source.model.encode())
+def private_package_name(source: FmuSource, files: dict[str, Path], requirements: str,
+                         fmi_version: int = 2) -> str:
+    """``_<package>_<hash>``: the FMU's package name, unique to its model, FMI version and
+    content."""
+    digest = hashlib.sha256(f"{source.model} FMI {fmi_version}".encode())
     for name in sorted(files):
         digest.update(f"\0{name}\0".encode())
         digest.update(files[name].read_bytes())
@@ -178,7 +212,17 @@ def _imports_undone(package: str, entry: str):
             del sys.modules[name]
 
 
-def build_fmu(source: FmuSource, destination: Path, root: Path | None = None) -> Path:
+def _builder(fmi_version: int):
+    """pythonfmu's or pythonfmu3's ``FmuBuilder.build_FMU``."""
+    if fmi_version == 2:
+        from pythonfmu.builder import FmuBuilder
+    else:
+        from pythonfmu3.builder import FmuBuilder
+    return FmuBuilder.build_FMU
+
+
+def build_fmu(source: FmuSource, destination: Path, root: Path | None = None,
+              fmi_version: int = 2) -> Path:
     """Build one FMU into ``destination/<model>.fmu`` and return its path.
 
     Parameters
@@ -190,33 +234,40 @@ def build_fmu(source: FmuSource, destination: Path, root: Path | None = None) ->
     root : Path, optional
         A folder laid out as :data:`FMUS_PACKAGE` to take the code from (default: the
         installed package); READMEs always come from the installed package.
+    fmi_version : int
+        2 (pythonfmu, ``Fmi2Slave``) or 3 (pythonfmu3, ``Fmi3Slave``).
     """
+    if fmi_version not in FMI_VERSIONS:
+        raise ValueError(f"FMI version {fmi_version!r}: this project builds 2 and 3")
     destination.mkdir(parents=True, exist_ok=True)
-    files = source.bundled_files(root)
+    files = source.bundled_files(root, fmi_version)
     requirements_text = "\n".join(source.requirements) + "\n"
-    package = private_package_name(source, files, requirements_text)
+    package = private_package_name(source, files, requirements_text, fmi_version)
     entry = package + ENTRY_SUFFIX
+    entry_class = _ENTRY_CLASS[fmi_version].format(model=source.model, package=package,
+                                                   subpackage=source.package)
     with tempfile.TemporaryDirectory(prefix=f"build_{source.model}_") as staging_name:
         staging = Path(staging_name)
         for name, module in files.items():
             (staging / package / name).parent.mkdir(parents=True, exist_ok=True)
             shutil.copy2(module, staging / package / name)
         script = staging / f"{entry}.py"
-        script.write_text(_ENTRY_MODULE.format(model=source.model, package=package,
-                                               subpackage=source.package), encoding="utf-8")
+        script.write_text(_ENTRY_MODULE.format(version=fmi_version, model=source.model,
+                                               entry_class=entry_class), encoding="utf-8")
         requirements = staging / "requirements.txt"
         requirements.write_text(requirements_text, encoding="utf-8")
         with _imports_undone(package, entry):
-            return Path(FmuBuilder.build_FMU(
-                script, dest=destination / f"{source.model}.fmu",
+            built = Path(_builder(fmi_version)(
+                script, dest=destination if fmi_version == 3 else destination / f"{source.model}.fmu",
                 project_files=[staging / package, requirements],
                 documentation_folder=_documentation(source, staging)))
+        return built
 
 
-def build_all(destination: Path, models=None) -> list[Path]:
-    """Build every FMU (or those named in ``models``) into ``destination``."""
+def build_all(destination: Path, models=None, fmi_version: int = 2) -> list[Path]:
+    """Build every FMU (or those named in ``models``) of one FMI version into ``destination``."""
     names = list(FMU_SOURCES) if models is None else list(models)
     unknown = [name for name in names if name not in FMU_SOURCES]
     if unknown:
         raise ValueError(f"unknown FMU {', '.join(unknown)}; known: {', '.join(FMU_SOURCES)}")
-    return [build_fmu(FMU_SOURCES[name], destination) for name in names]
+    return [build_fmu(FMU_SOURCES[name], destination, fmi_version=fmi_version) for name in names]

@@ -81,7 +81,7 @@ def test_the_fmu_readme_holds_the_current_variable_table(case, fmu):
 
 
 def test_fmu_state_capabilities_are_declared(fmu):
-    """Implemented by CoreSlave and each core (tested by the contract's fmu_state row)."""
+    """Implemented by the shared slave layer and each core (tested by the contract's fmu_state row)."""
     capabilities = fmpy.read_model_description(str(fmu)).coSimulation
     assert capabilities.canGetAndSetFMUstate and capabilities.canSerializeFMUstate
     assert capabilities.canHandleVariableCommunicationStepSize
@@ -175,7 +175,9 @@ def test_the_fmu_bundles_its_code_under_a_private_name_identical_to_the_source(c
         for name, module in source.bundled_files().items():
             assert archive.read(f"resources/{package}/{name}") == module.read_bytes(), name
         entry = archive.read(f"resources/{package}{ENTRY_SUFFIX}.py").decode()
-        assert f"from {package}.{source.package}.slave import {case.model}\n" in entry
+        assert f"from {package}.{source.package} import slave as _model\n" in entry
+        assert f"class {case.model}(_model.{case.model}, _fmi.Fmi2Adapter):" in entry
+        assert not any(n.endswith("fmi_slave_support/fmi3.py") for n in names)
         requirements = archive.read("resources/requirements.txt").decode().split()
         assert requirements == list(source.requirements)
     # Nothing else of ours at the top of resources/ (pythonfmu adds its own package).

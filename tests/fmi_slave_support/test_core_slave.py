@@ -1,10 +1,12 @@
-"""CoreSlave without an FMU around it: no exception ever leaves it, and it logs with a category."""
+"""The shared slave layer on its FMI 2.0 wrapper, without an FMU around it: no exception ever
+leaves it, and it logs with a category."""
 
 import math
 
 from pythonfmu.enums import Fmi2Status
 
-from flexible_robot_cosim.fmus.shared.fmi_slave_support import CoreSlave, ParameterError
+from flexible_robot_cosim.fmus.shared.fmi_slave_support import ParameterError, SlaveLogic
+from flexible_robot_cosim.fmus.shared.fmi_slave_support.fmi2 import Fmi2Adapter
 
 
 class _Core:
@@ -23,7 +25,7 @@ class _Core:
         self.value = state["value"]
 
 
-class _Probe(CoreSlave):
+class _Probe(SlaveLogic, Fmi2Adapter):
     def __init__(self, fail_with=None, **kwargs):
         super().__init__(**kwargs)
         self.fail_with = fail_with

@@ -1,10 +1,11 @@
 """The thin FMI layer shared by every FMU of this project (bundled identically in each).
 
-It completes what pythonfmu 0.7 leaves out of ``modelDescription.xml`` (units,
-``InitialUnknowns``, output dependencies) and maps a pythonfmu-free numerical core onto
-FMI variables, so each FMU's slave only declares its variables and names its core.
+:mod:`.logic` holds what does not depend on the FMI version (variables, the state machine,
+the checks of every call, the core's life cycle, the FMU state); :mod:`.fmi2` wraps it in
+pythonfmu's ``Fmi2Slave`` and :mod:`.fmi3` in pythonfmu3's ``Fmi3Slave``.  Only the
+wrapper of an FMU's own FMI version is bundled into it.
 """
 
-from .slave import CoreSlave, ParameterError
+from .logic import ParameterError, SlaveLogic
 
-__all__ = ["CoreSlave", "ParameterError"]
+__all__ = ["ParameterError", "SlaveLogic"]

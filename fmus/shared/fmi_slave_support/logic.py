@@ -1,13 +1,19 @@
-"""``CoreSlave``: a pythonfmu ``Fmi2Slave`` that delegates to a numerical core and keeps the
-FMI 2.0 contract whatever an importer calls.
+"""``SlaveLogic``: the FMI-version-neutral slave layer of every FMU, over a numerical core.
+
+It holds the variables, the FMI state machine, the checks of every call, the core's
+life cycle and the FMU state; the thin wrappers :mod:`.fmi2` (pythonfmu's ``Fmi2Slave``)
+and :mod:`.fmi3` (pythonfmu3's ``Fmi3Slave``) only map the FMI calls onto it and write the
+model description, so both versions compute the same numbers by the same code.  An FMU's
+model class subclasses :class:`SlaveLogic`; the build composes it with one wrapper.
 
 What pythonfmu 0.7 lets a slave express (its ``src/pythonfmu/PySlaveInstance.cpp`` and
-``fmi2.cpp``): a Python exception from any entry point becomes ``fmi2Fatal``
+``fmi2.cpp``; pythonfmu3 0.3.4 alike, but a step may also return ``fmi3Error``): a Python
+exception from any entry point becomes ``fmi2Fatal``
 (``handle_py_exception`` releases the Python instance and keeps dangling pointers: later
 calls, or a few such instances in one process, segfault); ``do_step`` returning False is
 ``fmi2Discard``; nothing else.  There is no path to ``fmi2Error``, and messages reach the
 importer only when it instantiated with ``loggingOn``.  So no exception ever leaves a
-:class:`CoreSlave`, and a call it must refuse is refused this way:
+slave, and a call it must refuse is refused this way:
 
 * nothing is changed, and an error (status ``fmi2Error``, category ``logStatusError``) is
   logged naming the instance, the call, the variable or state and why;
@@ -43,13 +49,7 @@ import json
 import math
 import traceback
 from typing import Sequence
-from xml.etree.ElementTree import Element, SubElement
 
-from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real
-from pythonfmu.default_experiment import DefaultExperiment
-from pythonfmu.enums import Fmi2Initial, Fmi2Status
-
-from .units import base_unit_attributes
 
 
 class ParameterError(ValueError):
@@ -60,7 +60,6 @@ class ParameterError(ValueError):
         super().__init__("; ".join(self.problems))
 
 
-_KINDS = {float: Real, int: Integer, bool: Boolean}
 _TYPE_NAMES = {float: "Real", int: "Integer", bool: "Boolean", str: "String"}
 #: What a refused read gives, by type.
 _PLACEHOLDERS = {float: math.nan, int: 0, bool: False, str: ""}
@@ -86,18 +85,19 @@ class _Variable:
 
     name: str
     kind: type
-    causality: str  # "parameter", "input" or "output"
+    causality: str  # "parameter", "input", "output" or "independent" (FMI 3.0's time)
     tunable: bool = False
     feedthrough: bool = False
     group: type | None = None  # the parameter dataclass it belongs to
 
 
-class CoreSlave(Fmi2Slave):
-    """Base class of this project's slaves.
+class SlaveLogic:
+    """The slave layer shared by the FMI 2.0 and 3.0 wrappers.
 
-    A subclass registers its variables with :meth:`add_parameter_group`,
-    :meth:`add_parameter`, :meth:`add_input` and :meth:`add_output` and implements three
-    hooks (four with tunable parameters):
+    An FMU's model class subclasses it, registers its variables in ``__init__`` (after
+    ``super().__init__(**kwargs)``) with :meth:`add_parameter_group`, :meth:`add_parameter`,
+    :meth:`add_input` and :meth:`add_output`, and implements three hooks (four with
+    tunable parameters):
 
     ``build_core()``
         Create the numerical core from the current parameter values; raise
@@ -112,14 +112,23 @@ class CoreSlave(Fmi2Slave):
         Give the core the current values of the tunable parameters (called before the step
         that follows a change).
 
+    A wrapper (later in the class's MRO) provides ``FMI`` (the function prefix of its
+    messages, ``fmi2`` or ``fmi3``), ``declare_builtin_variables()`` (what its FMI version
+    requires, e.g. FMI 3.0's ``time``), ``declare_variable(variable, description)``
+    (register the variable with its pythonfmu, return its value reference) and
+    ``log_error(message)``, and maps the FMI calls onto the ``_get``, ``_set``,
+    ``_get_outputs_first``, ``_set_inputs_first``, ``_setup``, ``_enter_initialisation``,
+    ``_exit_initialisation``, ``_terminate``, ``_step``, ``_snapshot`` and ``_restore``
+    methods here.
+
     During initialisation mode the core is rebuilt lazily whenever a parameter changed,
     so outputs read there (for a master's initial exchange) follow the parameters.
     """
 
     author = "flexible-robot co-simulation components"
     version = "0.1.0"
-    #: The paper's scenarios: 42 s at a 1 ms communication step.
-    default_experiment = DefaultExperiment(start_time=0.0, stop_time=42.0, step_size=1e-3)
+    #: The paper's scenarios: 42 s at a 1 ms communication step (start, stop, step) [s].
+    experiment = (0.0, 42.0, 1e-3)
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
@@ -131,6 +140,7 @@ class CoreSlave(Fmi2Slave):
         self._input_names: list[str] = []
         self._parameter_names: list[str] = []
         self._variables: dict[int, _Variable] = {}
+        self._value_references: dict[str, int] = {}
         self._output_index: dict[int, int] = {}  # value reference -> position in the outputs
         self._input_attributes: dict[int, tuple[str, bool]] = {}  # vr -> (name, feedthrough)
         self._core = None
@@ -142,6 +152,7 @@ class CoreSlave(Fmi2Slave):
         self._ended: str | None = None  # why the run is over
         self._outputs_stale = False
         self._retune_pending = False
+        self.declare_builtin_variables()
 
     # ------------------------------------------------------------ registration
     def add_parameter(self, name: str, default, description: str, unit: str | None = None, *,
@@ -159,12 +170,7 @@ class CoreSlave(Fmi2Slave):
         """
         setattr(self, name, default)
         kind = type(default)
-        variability = Fmi2Variability.tunable if tunable else Fmi2Variability.fixed
-        variable = _KINDS[kind](name, causality=Fmi2Causality.parameter, variability=variability,
-                                description=description)
-        self.register_variable(variable)
-        self._variables[variable.value_reference] = _Variable(name, kind, "parameter", tunable,
-                                                              group=group)
+        vr = self._declare(_Variable(name, kind, "parameter", tunable, group=group), description)
         self._parameter_names.append(name)
         self._note_unit(name, unit)
         if minimum is not None or maximum is not None:
@@ -211,11 +217,8 @@ class CoreSlave(Fmi2Slave):
             outputs be recomputed (``core_outputs``) when next read.
         """
         setattr(self, name, start)
-        variable = Real(name, causality=Fmi2Causality.input, description=description)
-        self.register_variable(variable)
-        self._variables[variable.value_reference] = _Variable(name, float, "input",
-                                                              feedthrough=feedthrough)
-        self._input_attributes[variable.value_reference] = (name, feedthrough)
+        vr = self._declare(_Variable(name, float, "input", feedthrough=feedthrough), description)
+        self._input_attributes[vr] = (name, feedthrough)
         self._input_names.append(name)
         self._note_unit(name, unit)
 
@@ -233,17 +236,19 @@ class CoreSlave(Fmi2Slave):
         self._output_names.append(name)
         self._output_values.append(0.0)
         self._output_dependencies[name] = None if depends_on is None else tuple(depends_on)
-        variable = Real(name, causality=Fmi2Causality.output, variability=Fmi2Variability.continuous,
-                        initial=Fmi2Initial.calculated, description=description)
-        self.register_variable(variable)
-        self._variables[variable.value_reference] = _Variable(name, float, "output")
-        self._output_index[variable.value_reference] = index
+        self._output_index[self._declare(_Variable(name, float, "output"), description)] = index
         self._note_unit(name, unit)
 
     def add_outputs(self, table: dict, depends_on: Sequence[str] | None = None):
         """Register ``{name: (unit, description)}`` as outputs with the same dependencies."""
         for name, (unit, description) in table.items():
             self.add_output(name, description, unit, depends_on)
+
+    def _declare(self, variable: _Variable, description: str) -> int:
+        vr = self.declare_variable(variable, description)
+        self._variables[vr] = variable
+        self._value_references[variable.name] = vr
+        return vr
 
     def _note_unit(self, name, unit):
         if unit is not None:
@@ -269,7 +274,7 @@ class CoreSlave(Fmi2Slave):
             self._refusal = [f"internal error building the model:\n{traceback.format_exc()}"]
         if self._refusal:
             for reason in self._refusal:
-                self._log_error(reason)
+                self.log_error(reason)
             self._output_values[:] = [math.nan] * len(self._output_values)
         else:
             self._refresh_outputs()
@@ -279,7 +284,7 @@ class CoreSlave(Fmi2Slave):
         try:
             self._output_values[:] = self.core_outputs()
         except Exception:  # never let an exception reach pythonfmu (see the module doc)
-            self._log_error(f"internal error computing the outputs:\n{traceback.format_exc()}")
+            self.log_error(f"internal error computing the outputs:\n{traceback.format_exc()}")
             self._output_values[:] = [math.nan] * len(self._output_values)
 
     def _fixed_parameters(self) -> tuple:
@@ -287,8 +292,8 @@ class CoreSlave(Fmi2Slave):
                      if v.causality == "parameter" and not v.tunable)
 
     # ------------------------------------------------------------ reading values
-    def get_real(self, vrs):
-        """Values of Real variables; outputs straight from the output array."""
+    def _get_outputs_first(self, vrs) -> list:
+        """Float values, outputs straight from the output array (the master's hot path)."""
         try:
             self._ensure_outputs()
             index, values = self._output_index, self._output_values
@@ -297,24 +302,15 @@ class CoreSlave(Fmi2Slave):
             except KeyError:  # not only outputs
                 return self._get(vrs, float)
         except Exception:  # never let an exception reach pythonfmu (see the module doc)
-            self._log_error(f"internal error in fmi2GetReal:\n{traceback.format_exc()}")
+            self.log_error(f"internal error reading Real values:\n{traceback.format_exc()}")
             return [math.nan] * len(vrs)
 
-    def get_integer(self, vrs):
-        return self._get_safely(vrs, int)
-
-    def get_boolean(self, vrs):
-        return self._get_safely(vrs, bool)
-
-    def get_string(self, vrs):
-        return self._get_safely(vrs, str)
-
-    def _get_safely(self, vrs, kind):
+    def _get_safely(self, vrs, kind) -> list:
         try:
             return self._get(vrs, kind)
         except Exception:  # never let an exception reach pythonfmu (see the module doc)
-            self._log_error(f"internal error in fmi2Get{_TYPE_NAMES[kind]}:\n"
-                            f"{traceback.format_exc()}")
+            self.log_error(f"internal error reading {_TYPE_NAMES[kind]} values:\n"
+                           f"{traceback.format_exc()}")
             return [_PLACEHOLDERS[kind]] * len(vrs)
 
     def _get(self, vrs, kind) -> list:
@@ -323,8 +319,8 @@ class CoreSlave(Fmi2Slave):
             variable = self._variables.get(vr)
             problem = self._type_problem(variable, vr, kind)
             if problem:
-                self._log_error(f"fmi2Get{_TYPE_NAMES[kind]}: {problem}; it reads as "
-                                f"{_PLACEHOLDERS[kind]!r}")
+                self.log_error(f"reading {_TYPE_NAMES[kind]} values: {problem}; it reads as "
+                               f"{_PLACEHOLDERS[kind]!r}")
                 values.append(_PLACEHOLDERS[kind])
             elif variable.causality == "output":
                 self._ensure_outputs()
@@ -342,8 +338,8 @@ class CoreSlave(Fmi2Slave):
         return None
 
     # ------------------------------------------------------------ setting values
-    def set_real(self, vrs, values):
-        """Set Real variables; inputs straight to their attributes."""
+    def _set_inputs_first(self, vrs, values):
+        """Set float values, inputs straight to their attributes (the master's hot path)."""
         try:
             attributes = self._input_attributes
             try:
@@ -357,23 +353,21 @@ class CoreSlave(Fmi2Slave):
                 if feedthrough:
                     self._outputs_stale = True
         except Exception:  # never let an exception reach pythonfmu (see the module doc)
-            self._log_error(f"internal error in fmi2SetReal:\n{traceback.format_exc()}")
+            self.log_error(f"internal error setting Real values:\n{traceback.format_exc()}")
 
-    def set_integer(self, vrs, values):
-        self._set_safely(vrs, values, int)
-
-    def set_boolean(self, vrs, values):
-        self._set_safely(vrs, values, bool)
-
-    def set_string(self, vrs, values):
-        self._set_safely(vrs, values, str)
+    def _refused(self, vrs, type_name: str, values=None) -> list:
+        """A read (``values`` None) or write of a type the FMU has no variable of."""
+        action = "reading" if values is None else "setting"
+        self.log_error(f"{action} {type_name} values refused: this FMU has no {type_name} "
+                       f"variable (value references {list(vrs)})")
+        return [0] * len(vrs) if values is None else None
 
     def _set_safely(self, vrs, values, kind):
         try:
             self._set(vrs, values, kind)
         except Exception:  # never let an exception reach pythonfmu (see the module doc)
-            self._log_error(f"internal error in fmi2Set{_TYPE_NAMES[kind]}:\n"
-                            f"{traceback.format_exc()}")
+            self.log_error(f"internal error setting {_TYPE_NAMES[kind]} values:\n"
+                           f"{traceback.format_exc()}")
 
     def _set(self, vrs, values, kind):
         """Check every value first; set them all, or none and log why."""
@@ -386,9 +380,9 @@ class CoreSlave(Fmi2Slave):
             else:
                 changes.append((variable, value))
         if problems:
-            call = f"fmi2Set{_TYPE_NAMES[kind]}"
             for problem in problems:
-                self._log_error(f"{call} refused, nothing was set: {problem}")
+                self.log_error(f"setting {_TYPE_NAMES[kind]} values refused, nothing was set: "
+                               f"{problem}")
             return
         for variable, value in changes:
             setattr(self, variable.name, value)
@@ -405,14 +399,16 @@ class CoreSlave(Fmi2Slave):
         name = variable.name
         if variable.causality == "output":
             return f"{name} is an output: the FMU computes it"
+        if variable.causality == "independent":
+            return f"{name} is the independent variable: it advances with each step"
         if self._phase is TERMINATED:
-            return f"{name} cannot be set after fmi2Terminate"
+            return f"{name} cannot be set after {self.FMI}Terminate"
         if variable.causality != "parameter" or self._phase is not STEPPING:
             return None
         current = getattr(self, name)
         if not variable.tunable:
             return (f"{name} is a fixed parameter: it can only be set before "
-                    f"fmi2ExitInitializationMode ({value!r} refused, {current!r} kept)")
+                    f"{self.FMI}ExitInitializationMode ({value!r} refused, {current!r} kept)")
         candidate = self.parameter_group(variable.group)
         problems = dataclasses.replace(candidate, **{name: value}).problems()
         if problems:
@@ -420,100 +416,70 @@ class CoreSlave(Fmi2Slave):
         return None
 
     # ------------------------------------------------------------ model description
-    def to_xml(self, model_options=dict()) -> Element:
-        """pythonfmu's description completed with units, ranges, dependencies,
-        InitialUnknowns and the FMU-state capabilities."""
-        root = super().to_xml(model_options)
-        cosimulation = root.find("CoSimulation")
-        cosimulation.set("canGetAndSetFMUstate", "true")
-        cosimulation.set("canSerializeFMUstate", "true")
-        children = list(root)
-        unit_definitions = Element("UnitDefinitions")
-        for unit in sorted(set(self._units.values())):
-            SubElement(SubElement(unit_definitions, "Unit", name=unit), "BaseUnit",
-                       base_unit_attributes(unit))
-        if len(unit_definitions):
-            root.insert(children.index(cosimulation) + 1, unit_definitions)
+    def described_variables(self):
+        """``(name, unit, minimum, maximum)`` of every variable, for the wrappers' descriptions."""
+        for variable in self._variables.values():
+            yield (variable.name, self._units.get(variable.name),
+                   *self._bounds.get(variable.name, (None, None)))
 
-        index_of = {}
-        for position, scalar in enumerate(root.find("ModelVariables"), start=1):
-            name = scalar.get("name")
-            index_of[name] = position
-            if name in self._units:
-                scalar[0].set("unit", self._units[name])
-            minimum, maximum = self._bounds.get(name, (None, None))
-            if minimum is not None:
-                scalar[0].set("min", repr(minimum))
-            if maximum is not None:
-                scalar[0].set("max", repr(maximum))
-
-        structure = root.find("ModelStructure")
-        outputs = structure.find("Outputs")
-        if outputs is not None:
-            for unknown in outputs:
-                name = self.vars[int(unknown.get("index")) - 1].name
-                depends_on = self._output_dependencies[name]
-                if depends_on is not None:
-                    unknown.set("dependencies", " ".join(str(index_of[d]) for d in depends_on))
-            initial = SubElement(structure, "InitialUnknowns")
-            for name in self._output_names:
-                SubElement(initial, "Unknown", index=str(index_of[name]))
-        return root
+    def output_dependencies(self):
+        """``{output: value references of the inputs it depends on}`` (None: all inputs)."""
+        return {name: None if inputs is None else [self._value_references[i] for i in inputs]
+                for name, inputs in self._output_dependencies.items()}
 
     # ------------------------------------------------------------ FMI life cycle
-    def _log_error(self, message: str):
-        self.log(f"{self.instance_name}: {message}", Fmi2Status.error)
-
-    def setup_experiment(self, start_time: float, stop_time=None, tolerance=None):
+    def _setup(self, start_time: float):
         try:
             if self._phase is not INSTANTIATED:
-                self._log_error(f"fmi2SetupExperiment refused in {self._phase}: it belongs "
-                                "before fmi2EnterInitializationMode")
+                self.log_error(f"{self.FMI}SetupExperiment refused in {self._phase}: it belongs "
+                               f"before {self.FMI}EnterInitializationMode")
                 return
             self.time = start_time
             self._outputs_stale = True
         except Exception:  # never let an exception reach pythonfmu (see the module doc)
-            self._log_error(f"internal error in fmi2SetupExperiment:\n{traceback.format_exc()}")
+            self.log_error(f"internal error in {self.FMI}SetupExperiment:\n"
+                           f"{traceback.format_exc()}")
 
-    def enter_initialization_mode(self):
+    def _enter_initialisation(self):
         try:
             if self._phase is not INSTANTIATED:
-                self._log_error(f"fmi2EnterInitializationMode refused in {self._phase}")
+                self.log_error(f"{self.FMI}EnterInitializationMode refused in {self._phase}")
                 return
             self._phase = INITIALISATION
         except Exception:  # never let an exception reach pythonfmu (see the module doc)
-            self._log_error(f"internal error in fmi2EnterInitializationMode:\n"
-                            f"{traceback.format_exc()}")
+            self.log_error(f"internal error in {self.FMI}EnterInitializationMode:\n"
+                           f"{traceback.format_exc()}")
 
-    def exit_initialization_mode(self):
+    def _exit_initialisation(self):
         try:
             if self._phase is not INITIALISATION:
-                self._log_error(f"fmi2ExitInitializationMode refused in {self._phase}: "
-                                "call fmi2EnterInitializationMode first")
+                self.log_error(f"{self.FMI}ExitInitializationMode refused in {self._phase}: "
+                               f"call {self.FMI}EnterInitializationMode first")
                 return
             if self._core is None and not self._refusal:
                 self._prepare_core()
             self._phase = STEPPING
         except Exception:  # never let an exception reach pythonfmu (see the module doc)
-            self._log_error(f"internal error in fmi2ExitInitializationMode:\n"
-                            f"{traceback.format_exc()}")
+            self.log_error(f"internal error in {self.FMI}ExitInitializationMode:\n"
+                           f"{traceback.format_exc()}")
 
-    def terminate(self):
+    def _terminate(self):
         self._phase = TERMINATED
 
     def _step_problem(self, current_time: float, step_size: float) -> str | None:
         if self._phase is INSTANTIATED:
-            return ("the instance is not initialised: fmi2EnterInitializationMode and "
-                    "fmi2ExitInitializationMode come first")
+            return (f"the instance is not initialised: {self.FMI}EnterInitializationMode and "
+                    f"{self.FMI}ExitInitializationMode come first")
         if self._phase is INITIALISATION:
-            return "the instance is in initialisation mode: fmi2ExitInitializationMode comes first"
+            return (f"the instance is in initialisation mode: {self.FMI}ExitInitializationMode "
+                    "comes first")
         if self._phase is TERMINATED:
-            return ("the instance was terminated (fmi2Terminate): only fmi2Reset or "
-                    "fmi2FreeInstance may follow")
+            return (f"the instance was terminated ({self.FMI}Terminate): only {self.FMI}Reset or "
+                    f"{self.FMI}FreeInstance may follow")
         if self._refusal:
             return "; ".join(self._refusal)
         if self._ended:
-            return f"the run is over: {self._ended}; fmi2Reset starts a new one"
+            return f"the run is over: {self._ended}; {self.FMI}Reset starts a new one"
         if not (math.isfinite(step_size) and step_size > 0.0):
             return f"communicationStepSize = {step_size!r} s must be finite and > 0"
         if not (math.isfinite(current_time)
@@ -526,12 +492,14 @@ class CoreSlave(Fmi2Slave):
                 return f"input {name} = {value!r} is not finite at t = {current_time:.9g} s"
         return None
 
-    def do_step(self, current_time: float, step_size: float) -> bool:
+    def _step(self, current_time: float, step_size: float) -> str | None:
+        """Do a communication step; None when done, else why it was refused or failed."""
         try:
             problem = self._step_problem(current_time, step_size)
             if problem:
-                self._log_error(f"step from t = {current_time:.9g} s refused: {problem}")
-                return False
+                message = f"step from t = {current_time:.9g} s refused: {problem}"
+                self.log_error(message)
+                return message
             if self._retune_pending:
                 self.retune_core()
                 self._retune_pending = False
@@ -539,21 +507,23 @@ class CoreSlave(Fmi2Slave):
                 self.core_step(current_time, step_size)
             except ArithmeticError as error:
                 self._ended = f"the step from t = {current_time:.9g} s failed ({error})"
-                self._log_error(f"step from t = {current_time:.9g} s (h = {step_size:.9g} s) "
-                                f"discarded: {error}")
-                return False
+                message = (f"step from t = {current_time:.9g} s (h = {step_size:.9g} s) "
+                           f"discarded: {error}")
+                self.log_error(message)
+                return message
         except Exception:  # never let an exception reach pythonfmu (see the module doc)
             self._ended = f"an internal error in the step from t = {current_time:.9g} s"
-            self._log_error(f"internal error in the step from t = {current_time:.9g} s; step "
-                            f"discarded:\n{traceback.format_exc()}")
-            return False
+            message = (f"internal error in the step from t = {current_time:.9g} s; step "
+                       f"discarded:\n{traceback.format_exc()}")
+            self.log_error(message)
+            return message
         # Computed when first read: with direct feedthrough the master sets new inputs first.
         self.time = current_time + step_size
         self._outputs_stale = True
-        return True
+        return None
 
     # ------------------------------------------------------------ FMU state
-    def _get_fmu_state(self):
+    def _snapshot(self):
         """The whole state, as JSON-ready data (pythonfmu keeps the object as the FMU state)."""
         try:
             return {
@@ -566,14 +536,14 @@ class CoreSlave(Fmi2Slave):
                 "core": None if self._core is None else self._core.get_state(),
             }
         except Exception:  # never let an exception reach pythonfmu (see the module doc)
-            self._log_error(f"internal error in fmi2GetFMUstate:\n{traceback.format_exc()}")
+            self.log_error(f"internal error in {self.FMI}GetFMUstate:\n{traceback.format_exc()}")
             return None
 
-    def _set_fmu_state(self, state):
+    def _restore(self, state):
         try:
             problem = self._state_problem(state)
             if problem:
-                self._log_error(f"fmi2SetFMUstate refused, nothing changed: {problem}")
+                self.log_error(f"{self.FMI}SetFMUstate refused, nothing changed: {problem}")
                 return
             for name, value in state["values"].items():
                 setattr(self, name, value)
@@ -594,7 +564,7 @@ class CoreSlave(Fmi2Slave):
             self._retune_pending = state["retune_pending"]
         except Exception:  # never let an exception reach pythonfmu (see the module doc)
             self._ended = "an FMU state could not be restored"
-            self._log_error(f"internal error in fmi2SetFMUstate; the run is over:\n"
+            self.log_error(f"internal error in {self.FMI}SetFMUstate; the run is over:\n"
                             f"{traceback.format_exc()}")
 
     def _state_problem(self, state) -> str | None:
@@ -608,7 +578,7 @@ class CoreSlave(Fmi2Slave):
         return None
 
     @staticmethod
-    def _fmu_state_to_bytes(state) -> bytes:
+    def encode_state(state) -> bytes:
         """JSON, floats exactly (``repr``), NaN and infinities as JSON's extensions."""
         try:
             return json.dumps(state).encode("utf-8")
@@ -616,7 +586,7 @@ class CoreSlave(Fmi2Slave):
             return b""
 
     @staticmethod
-    def _fmu_state_from_bytes(data: bytes):
+    def decode_state(data: bytes):
         try:
             return json.loads(data.decode("utf-8"))
         except Exception:  # never let an exception reach pythonfmu: fmi2SetFMUstate refuses it
