@@ -7,7 +7,7 @@ from pathlib import Path
 import sys
 import traceback
 
-from .packaging.fmu_build import FMU_SOURCES, build_all
+from .packaging.fmu_build import FMI_VERSIONS, FMU_SOURCES, build_all
 from .errors import ConfigurationError, CosimError
 from .packaging.export import export
 from .packaging.fmu_docs import variable_table
@@ -19,14 +19,23 @@ from .ssp_io.package import pack_ssp
 from .master.standalone import StandaloneRunError, parse_assignments, simulate_alone
 
 DEFAULT_BUILD_DIR = Path("build")
-SSP_NAME = "FlexibleRobot.ssp"
+#: The SSP package of each FMI version, in BUILD_DIR/ssp/.
+SSP_NAMES = {2: "FlexibleRobot.ssp", 3: "FlexibleRobot-fmi3.ssp"}
+
+
+def fmu_folder(build_dir: Path, fmi_version: int) -> Path:
+    """BUILD_DIR/fmus (FMI 2.0) or BUILD_DIR/fmus3 (FMI 3.0)."""
+    return build_dir / FMI_VERSIONS[fmi_version]
 
 
 def _build(args) -> int:
-    for path in build_all(args.build_dir / "fmus", args.models or None):
-        print(f"built {path}")
+    for version in FMI_VERSIONS:
+        for path in build_all(fmu_folder(args.build_dir, version), args.models or None, version):
+            print(f"built {path}")
     if not args.models:
-        print(f"packed {pack_ssp(args.build_dir / 'fmus', args.build_dir / 'ssp' / SSP_NAME)}")
+        for version, name in SSP_NAMES.items():
+            package = pack_ssp(fmu_folder(args.build_dir, version), args.build_dir / "ssp" / name)
+            print(f"packed {package}")
     return 0
 
 
@@ -36,21 +45,22 @@ def _describe(args) -> int:
 
 
 def _built_fmu(args) -> Path:
-    fmu = args.build_dir / "fmus" / f"{args.model}.fmu"
+    fmu = fmu_folder(args.build_dir, args.fmi_version) / f"{args.model}.fmu"
     if not fmu.exists():
         raise ValueError(f"{fmu} does not exist: run 'cosim build' first")
     return fmu
 
 
 def _package(args) -> Path:
-    package = args.ssp or args.build_dir / "ssp" / SSP_NAME
+    package = args.ssp or args.build_dir / "ssp" / SSP_NAMES[args.fmi_version]
     if not package.exists():
         raise ValueError(f"{package} does not exist: run 'cosim build' first")
     return package
 
 
 def _export(args) -> int:
-    files = export(args.build_dir, args.destination)
+    versions = list(FMI_VERSIONS) if args.fmi_version is None else [args.fmi_version]
+    files = export(args.build_dir, args.destination, versions)
     print(f"exported {len(files)} files to {args.destination} (see {args.destination / 'README.md'})")
     return 0
 
@@ -144,9 +154,17 @@ def make_parser() -> argparse.ArgumentParser:
                         help="show the Python traceback of an error")
     commands = parser.add_subparsers(dest="command", required=True)
 
+    def add_version_option(command, default=2):
+        command.add_argument("--fmi-version", type=int, choices=sorted(FMI_VERSIONS),
+                             default=default,
+                             help="the FMUs of FMI 2.0 (BUILD_DIR/fmus) or FMI 3.0 "
+                                  "(BUILD_DIR/fmus3)" + ("" if default else "; default: both"))
+
     build = commands.add_parser("build", formatter_class=formatter,
-                                help="build the FMUs into BUILD_DIR/fmus/<Model>.fmu and, when "
-                                     "all are built, the SSP into BUILD_DIR/ssp/FlexibleRobot.ssp")
+                                help="build the FMUs, FMI 2.0 into BUILD_DIR/fmus/<Model>.fmu and "
+                                     "FMI 3.0 into BUILD_DIR/fmus3/<Model>.fmu, and, when all are "
+                                     "built, the SSP packages BUILD_DIR/ssp/FlexibleRobot.ssp "
+                                     "(FMI 2.0) and FlexibleRobot-fmi3.ssp (FMI 3.0)")
     build.add_argument("models", nargs="*", metavar="MODEL",
                        help=f"FMUs to build (default: all of {', '.join(FMU_SOURCES)})")
     build.add_argument("--build-dir", type=Path, default=DEFAULT_BUILD_DIR,
@@ -158,13 +176,16 @@ def make_parser() -> argparse.ArgumentParser:
     describe.add_argument("model", choices=sorted(FMU_SOURCES), help="the FMU to describe")
     describe.add_argument("--build-dir", type=Path, default=DEFAULT_BUILD_DIR,
                           help="root folder of the build products")
+    add_version_option(describe)
     describe.set_defaults(handler=_describe)
 
     def add_package_option(command):
         command.add_argument("--ssp", type=Path, default=None,
-                             help="the SSP package (default: BUILD_DIR/ssp/FlexibleRobot.ssp)")
+                             help="the SSP package (default: BUILD_DIR/ssp/FlexibleRobot.ssp, "
+                                  "or FlexibleRobot-fmi3.ssp with --fmi-version 3)")
         command.add_argument("--build-dir", type=Path, default=DEFAULT_BUILD_DIR,
                              help="root folder of the build products")
+        add_version_option(command)
 
     exporting = commands.add_parser("export", formatter_class=formatter,
                                     help="write the FMUs, the SSP, the parameter sets and a README "
@@ -172,6 +193,7 @@ def make_parser() -> argparse.ArgumentParser:
     exporting.add_argument("destination", type=Path, metavar="DIR", help="the folder to write")
     exporting.add_argument("--build-dir", type=Path, default=DEFAULT_BUILD_DIR,
                            help="root folder of the build products")
+    add_version_option(exporting, default=None)
     exporting.set_defaults(handler=_export)
 
     listing = commands.add_parser("list", formatter_class=formatter,
@@ -228,6 +250,7 @@ def make_parser() -> argparse.ArgumentParser:
     simulate.add_argument("--out", type=Path, default=None, help="CSV file for the results")
     simulate.add_argument("--build-dir", type=Path, default=DEFAULT_BUILD_DIR,
                           help="root folder of the build products")
+    add_version_option(simulate)
     simulate.set_defaults(handler=_simulate)
     return parser
 

@@ -1,5 +1,5 @@
-"""Session fixtures: the FMUs are built once per test session into a temporary folder, and
-the clean room they are checked in is made once per session."""
+"""Session fixtures: the FMUs of both FMI versions are built once per test session into a
+temporary folder, and the clean room they are checked in is made once per session."""
 
 import pytest
 
@@ -10,20 +10,43 @@ from .clean_room_venv import make_clean_room
 
 
 @pytest.fixture(scope="session")
-def built_fmus(tmp_path_factory):
-    """Paths of every freshly built FMU, by model name."""
-    build_dir = tmp_path_factory.mktemp("build")
+def build_dir(tmp_path_factory):
+    """The session's build folder (BUILD/fmus, BUILD/fmus3, BUILD/ssp, as ``cosim build``)."""
+    return tmp_path_factory.mktemp("build")
+
+
+@pytest.fixture(scope="session")
+def built_fmus(build_dir):
+    """Paths of every freshly built FMI 2.0 FMU, by model name."""
     return dict(zip(FMU_SOURCES, build_all(build_dir / "fmus")))
 
 
 @pytest.fixture(scope="session")
-def ssp_package(built_fmus):
-    """The SSP package packed from the session's FMUs (BUILD/ssp/FlexibleRobot.ssp)."""
-    fmus = next(iter(built_fmus.values())).parent
-    return pack_ssp(fmus, fmus.parent / "ssp" / "FlexibleRobot.ssp")
+def built_fmus3(build_dir):
+    """Paths of every freshly built FMI 3.0 FMU, by model name."""
+    return dict(zip(FMU_SOURCES, build_all(build_dir / "fmus3", fmi_version=3)))
 
 
 @pytest.fixture(scope="session")
-def clean_room(built_fmus, tmp_path_factory):
+def fmus_by_version(built_fmus, built_fmus3):
+    """``{2: built_fmus, 3: built_fmus3}``."""
+    return {2: built_fmus, 3: built_fmus3}
+
+
+@pytest.fixture(scope="session")
+def ssp_package(built_fmus, build_dir):
+    """The SSP package packed from the session's FMI 2.0 FMUs (BUILD/ssp/FlexibleRobot.ssp)."""
+    return pack_ssp(build_dir / "fmus", build_dir / "ssp" / "FlexibleRobot.ssp")
+
+
+@pytest.fixture(scope="session")
+def ssp_package3(built_fmus3, build_dir):
+    """The same system with the FMI 3.0 FMUs (BUILD/ssp/FlexibleRobot-fmi3.ssp)."""
+    return pack_ssp(build_dir / "fmus3", build_dir / "ssp" / "FlexibleRobot-fmi3.ssp")
+
+
+@pytest.fixture(scope="session")
+def clean_room(built_fmus, built_fmus3, tmp_path_factory):
     """A venv with fmpy, libcosimpy and the FMUs' requirements only (see tests/clean_room_venv.py)."""
-    return make_clean_room(tmp_path_factory.mktemp("clean_room"), built_fmus.values())
+    return make_clean_room(tmp_path_factory.mktemp("clean_room"),
+                           [*built_fmus.values(), *built_fmus3.values()])

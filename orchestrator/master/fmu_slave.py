@@ -1,4 +1,7 @@
-"""An FMU instance as the master drives it, on ``fmpy.fmi2.FMU2Slave``.
+"""An FMU instance as the master drives it, on ``fmpy.fmi2.FMU2Slave`` or ``fmpy.fmi3.FMU3Slave``.
+
+The FMI version is the FMU's own (its model description); the two differ here only in the
+calls (:class:`_Fmi2Calls`, :class:`_Fmi3Calls`), so both run the same algorithm.
 
 Value references are resolved once and the input and output values live in preallocated
 ctypes arrays: one ``fmi2GetReal`` for all outputs and one ``fmi2SetReal`` per input group
@@ -10,7 +13,9 @@ instance is created with logging on and the messages of status Warning and above
 
 from __future__ import annotations
 
+import ctypes
 import difflib
+from functools import partial
 from pathlib import Path
 
 import fmpy
@@ -18,6 +23,7 @@ from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
                        fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, fmi2Real, fmi2True,
                        fmi2ValueReference, calloc, free)
+from fmpy.fmi3 import FMU3Slave, fmi3Boolean, fmi3Float64, fmi3LogMessageCallback
 
 from ..errors import ConfigurationError, FmuDiscard, FmuFailure, ParametersRefused
 
@@ -41,9 +47,80 @@ def logging_callbacks(on_message) -> fmi2CallbackFunctions:
     return callbacks
 
 
-def typed_accessor(slave: FMU2Slave, kind: str, variable_type: str):
-    """``slave``'s ``set`` or ``get`` method (``kind``) for Real, Integer or Boolean variables."""
+def typed_accessor(slave, kind: str, variable_type: str):
+    """``slave``'s ``set`` or ``get`` method (``kind``) for a variable of ``variable_type``
+    (FMI 2.0's Real, Integer, Boolean; FMI 3.0's Float64, Int32, Boolean)."""
     return getattr(slave, f"{kind}{variable_type}")
+
+
+#: The types of both versions by what they hold.
+_REAL_TYPES, _INTEGER_TYPES = ("Real", "Float64"), ("Integer", "Int32")
+
+
+class _Fmi2Calls:
+    """What is FMI 2.0 in driving an instance."""
+
+    version = 2
+    real = fmi2Real
+    value_reference = fmi2ValueReference
+
+    def __init__(self, description, folder, name):
+        self.slave = FMU2Slave(guid=description.guid, unzipDirectory=folder,
+                               modelIdentifier=description.coSimulation.modelIdentifier,
+                               instanceName=name)
+
+    def instantiate(self, on_message):
+        self._callbacks = logging_callbacks(on_message)
+        self.slave.instantiate(callbacks=self._callbacks, loggingOn=True)
+        library, component = self.slave.dll, self.slave.component
+        self.set_real = partial(library.fmi2SetReal, component)  # (vr, n, values)
+        self.get_real = partial(library.fmi2GetReal, component)
+        step = partial(library.fmi2DoStep, component)
+        self.do_step = lambda t, h: step(t, h, fmi2True)
+
+    def setup(self, start_time, stop_time):
+        self.slave.setupExperiment(startTime=start_time, stopTime=stop_time)
+
+    def enter_initialization(self):
+        self.slave.enterInitializationMode()
+
+
+class _Fmi3Calls:
+    """What is FMI 3.0 in driving an instance."""
+
+    version = 3
+    real = fmi3Float64
+    value_reference = fmi2ValueReference  # fmi3ValueReference is the same unsigned int
+
+    def __init__(self, description, folder, name):
+        self.slave = FMU3Slave(guid=description.instantiationToken, unzipDirectory=folder,
+                               modelIdentifier=description.coSimulation.modelIdentifier,
+                               instanceName=name)
+        self._start = (0.0, None)
+
+    def instantiate(self, on_message):
+        def log_message(environment, status, category, message):
+            on_message(status, (category or b"").decode("utf-8", "replace"),
+                       (message or b"").decode("utf-8", "replace"))
+
+        self.slave.instantiate(loggingOn=True, logMessage=log_message)
+        library, instance = self.slave.dll, self.slave.component
+        set_real, get_real = library.fmi3SetFloat64, library.fmi3GetFloat64
+        do_step = library.fmi3DoStep
+        # eventHandlingNeeded, terminateSimulation, earlyReturn, lastSuccessfulTime
+        returned = (fmi3Boolean(False), fmi3Boolean(False), fmi3Boolean(False), fmi3Float64())
+        references = [ctypes.byref(value) for value in returned]
+        no_state_before = fmi3Boolean(True)
+        self.set_real = lambda vr, n, values: set_real(instance, vr, n, values, n)
+        self.get_real = lambda vr, n, values: get_real(instance, vr, n, values, n)
+        self.do_step = lambda t, h: do_step(instance, t, h, no_state_before, *references)
+
+    def setup(self, start_time, stop_time):
+        self._start = (start_time, stop_time)  # FMI 3.0 takes them entering initialisation
+
+    def enter_initialization(self):
+        start, stop = self._start
+        self.slave.enterInitializationMode(startTime=start, stopTime=stop)
 
 
 class FmuSlave:
@@ -71,7 +148,7 @@ class FmuSlave:
         self.variables = {v.name: v for v in self.description.modelVariables}
         self.input_names = [v.name for v in self.description.modelVariables if v.causality == "input"]
         self.output_names = [v.name for v in self.description.modelVariables
-                             if v.causality == "output" and v.type == "Real"]
+                             if v.causality == "output" and v.type in _REAL_TYPES]
         self.output_dependencies = {}
         for unknown in self.description.outputs:
             deps = unknown.dependencies
@@ -82,15 +159,19 @@ class FmuSlave:
         self._instantiated = False
         self._initialization_log = 0
         self.time = 0.0
-        self._slave = FMU2Slave(guid=self.description.guid, unzipDirectory=self._folder,
-                                modelIdentifier=self.description.coSimulation.modelIdentifier,
-                                instanceName=name)
-        self._input_vr = (fmi2ValueReference * len(self.input_names))(
+        calls = _Fmi3Calls if self.description.fmiVersion.startswith("3") else _Fmi2Calls
+        self._calls = calls(self.description, self._folder, name)
+        self._slave = self._calls.slave
+        #: The FMI version of the FMU (2 or 3).
+        self.fmi_version = self._calls.version
+        self._fmi = f"fmi{self.fmi_version}"
+        vr_type, real = self._calls.value_reference, self._calls.real
+        self._input_vr = (vr_type * len(self.input_names))(
             *[self.variables[n].valueReference for n in self.input_names])
-        self.inputs = (fmi2Real * len(self.input_names))()
-        self._output_vr = (fmi2ValueReference * len(self.output_names))(
+        self.inputs = (real * len(self.input_names))()
+        self._output_vr = (vr_type * len(self.output_names))(
             *[self.variables[n].valueReference for n in self.output_names])
-        self.outputs = (fmi2Real * len(self.output_names))()
+        self.outputs = (real * len(self.output_names))()
         self._input_groups = {}
 
     # ------------------------------------------------------------------ life cycle
@@ -102,23 +183,20 @@ class FmuSlave:
             if status >= FMI2_FATAL:
                 self._fatal = True
 
-        self._callbacks = logging_callbacks(keep)
-        self._call("fmi2Instantiate", lambda: self._slave.instantiate(
-            callbacks=self._callbacks, loggingOn=True))
+        self._call(f"{self._fmi}Instantiate", lambda: self._calls.instantiate(keep))
         self._instantiated = True
-        # ctypes caches these on the library: the very functions fmpy gave argtypes/restype.
-        library = self._slave.dll
-        self._set_real, self._get_real = library.fmi2SetReal, library.fmi2GetReal
-        self._do_step, self._component = library.fmi2DoStep, self._slave.component
+        # The functions fmpy loaded and typed, called directly in the hot path.
+        self._set_real, self._get_real = self._calls.set_real, self._calls.get_real
+        self._do_step = self._calls.do_step
 
     def setup(self, start_time: float, stop_time: float | None = None):
         self.time = start_time
-        self._call("fmi2SetupExperiment",
-                   lambda: self._slave.setupExperiment(startTime=start_time, stopTime=stop_time))
+        self._call(f"{self._fmi}SetupExperiment",
+                   lambda: self._calls.setup(start_time, stop_time))
 
     def enter_initialization(self):
         self._initialization_log = len(self.log)
-        self._call("fmi2EnterInitializationMode", self._slave.enterInitializationMode)
+        self._call(f"{self._fmi}EnterInitializationMode", self._calls.enter_initialization)
 
     @property
     def messages(self) -> list[str]:
@@ -131,12 +209,12 @@ class FmuSlave:
         An FMU that logged errors during initialisation (our FMUs refuse invalid parameters so,
         since pythonfmu cannot return fmi2Error safely) fails it although its calls returned OK.
         """
-        self._call("fmi2ExitInitializationMode", self._slave.exitInitializationMode)
+        self._call(f"{self._fmi}ExitInitializationMode", self._slave.exitInitializationMode)
         errors = [text for status, text in self.log[self._initialization_log:]
                   if status >= FMI2_ERROR]
         if errors:
-            raise ParametersRefused(self.name, "fmi2ExitInitializationMode (errors logged)",
-                                    self.time, FMI2_ERROR, errors)
+            raise ParametersRefused(self.name, f"{self._fmi}ExitInitializationMode (errors "
+                                    "logged)", self.time, FMI2_ERROR, errors)
 
     def close(self):
         """Terminate (unless the instance failed fatally) and free; never raises."""
@@ -168,7 +246,7 @@ class FmuSlave:
                 raise ConfigurationError(f"{self.name}: no parameter named {name!r}{hint}")
             converted = _convert(self.name, variable, value)
             setter = typed_accessor(self._slave, "set", variable.type)
-            self._call(f"fmi2Set{variable.type}({name})",
+            self._call(f"{self._fmi}Set{variable.type}({name})",
                        lambda: setter([variable.valueReference], [converted]))
 
     def read_parameter(self, name: str):
@@ -177,36 +255,38 @@ class FmuSlave:
         return typed_accessor(self._slave, "get", variable.type)([variable.valueReference])[0]
 
     def set_inputs(self, indices=None):
-        """Send the inputs at ``indices`` (all for None) of :attr:`inputs` in one ``fmi2SetReal``."""
+        """Send the inputs at ``indices`` (all for None) of :attr:`inputs` in one ``fmi2SetReal``
+        (``fmi3SetFloat64``)."""
         if indices is None:
             vr, values, count = self._input_vr, self.inputs, len(self.input_names)
         else:
             group = self._input_groups.get(indices)
             if group is None:
                 group = self._input_groups[indices] = (
-                    (fmi2ValueReference * len(indices))(*[self._input_vr[i] for i in indices]),
-                    (fmi2Real * len(indices))())
+                    (self._calls.value_reference * len(indices))(
+                        *[self._input_vr[i] for i in indices]),
+                    (self._calls.real * len(indices))())
             vr, values = group
             count = len(indices)
             inputs = self.inputs
             for position, i in enumerate(indices):
                 values[position] = inputs[i]
-        status = self._set_real(self._component, vr, count, values)
+        status = self._set_real(vr, count, values)
         if status > FMI2_WARNING:
-            raise self._error("fmi2SetReal", status)
+            raise self._error(f"{self._fmi}SetReal", status)
 
     def get_outputs(self):
-        """Read every Real output into :attr:`outputs` in one ``fmi2GetReal``; returns it."""
-        status = self._get_real(self._component, self._output_vr, len(self.output_names),
-                                self.outputs)
+        """Read every Real output into :attr:`outputs` in one ``fmi2GetReal``
+        (``fmi3GetFloat64``); returns it."""
+        status = self._get_real(self._output_vr, len(self.output_names), self.outputs)
         if status > FMI2_WARNING:
-            raise self._error("fmi2GetReal", status)
+            raise self._error(f"{self._fmi}GetReal", status)
         return self.outputs
 
     def do_step(self, time: float, step: float):
-        status = self._do_step(self._component, time, step, fmi2True)
+        status = self._do_step(time, step)
         if status > FMI2_WARNING:
-            raise self._error("fmi2DoStep", status, time)
+            raise self._error(f"{self._fmi}DoStep", status, time)
         self.time = time + step
 
     # ------------------------------------------------------------------ errors
@@ -228,11 +308,11 @@ class FmuSlave:
 
 def _convert(instance, variable, value):
     where = f"{instance}.{variable.name}"
-    if variable.type == "Real":
+    if variable.type in _REAL_TYPES:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise ConfigurationError(f"{where} = {value!r}: expected a number")
         return float(value)
-    if variable.type == "Integer":
+    if variable.type in _INTEGER_TYPES:
         if isinstance(value, bool) or not (isinstance(value, int) or
                                            (isinstance(value, float) and value.is_integer())):
             raise ConfigurationError(f"{where} = {value!r}: expected an integer")

@@ -32,45 +32,72 @@ def _requirements(fmu: Path) -> list[str]:
         return archive.read("resources/requirements.txt").decode().split()
 
 
-def export(build_dir: Path, destination: Path) -> list[Path]:
-    """Copy the built FMUs, SSP and parameter sets into ``destination`` and write its README.
+#: The SSP package of each FMI version and the folder of its FMUs.
+PACKAGES = {2: ("FlexibleRobot.ssp", "fmus"), 3: ("FlexibleRobot-fmi3.ssp", "fmus3")}
+
+
+def export(build_dir: Path, destination: Path, versions=(2, 3)) -> list[Path]:
+    """Copy the built FMUs and SSP packages of ``versions``, and the parameter sets, into
+    ``destination`` and write its README.
 
     Raises
     ------
     ValueError
         If something is not built yet.
     """
-    fmus = [build_dir / "fmus" / f"{model}.fmu" for model in FMU_SOURCES]
-    package = build_dir / "ssp" / "FlexibleRobot.ssp"
-    missing = [str(p) for p in (*fmus, package) if not p.exists()]
+    built = {version: ([build_dir / PACKAGES[version][1] / f"{model}.fmu" for model in FMU_SOURCES],
+                       build_dir / "ssp" / PACKAGES[version][0]) for version in versions}
+    missing = [str(p) for fmus, package in built.values() for p in (*fmus, package)
+               if not p.exists()]
     if missing:
         raise ValueError(f"not built: {', '.join(missing)}; run 'cosim build' first")
-    (destination / "fmus").mkdir(parents=True, exist_ok=True)
-    (destination / "scenarios").mkdir(exist_ok=True)
-    written = [Path(shutil.copy2(f, destination / "fmus" / f.name)) for f in fmus]
-    written.append(Path(shutil.copy2(package, destination / package.name)))
+    (destination / "scenarios").mkdir(parents=True, exist_ok=True)
+    written = []
+    for version, (fmus, package) in built.items():
+        folder = destination / PACKAGES[version][1]
+        folder.mkdir(exist_ok=True)
+        written += [Path(shutil.copy2(f, folder / f.name)) for f in fmus]
+        written.append(Path(shutil.copy2(package, destination / package.name)))
     written += [Path(shutil.copy2(s, destination / "scenarios" / s.name))
                 for s in sorted((SOURCE_FOLDER / "scenarios").glob("*.ssv"))]
     readme = destination / "README.md"
-    readme.write_text(_readme(fmus), encoding="utf-8")
+    readme.write_text(_readme(next(iter(built.values()))[0], list(built)), encoding="utf-8")
     return [*written, readme]
 
 
-def _readme(fmus) -> str:
+def _readme(fmus, versions) -> str:
     env = python_environment()
     rows = "\n".join(f"| `fmus/{f.name}` | {', '.join(_requirements(f)) or '(standard library only)'} |"
                      for f in fmus)
     all_requirements = sorted({r for f in fmus for r in _requirements(f)})
     return f"""# Flexible-robot FMUs and SSP, exported
 
-Green & Sasiadek's flexible two-link robot control system as FMI 2.0 co-simulation FMUs
-(written in Python with pythonfmu) and an SSP 1.0 package that wires them.
+Green & Sasiadek's flexible two-link robot control system as co-simulation FMUs written in
+Python (FMI 2.0 with pythonfmu, FMI 3.0 with pythonfmu3, the same numerical code in both)
+and SSP 1.0 packages that wire them.
 
 | file | holds |
 |---|---|
-| `FlexibleRobot.ssp` | `SystemStructure.ssd` (4 components, 18 connections, default experiment 0–42 s at 1 ms in the `com.opensimulationplatform` annotation), the FMUs under `resources/`, the six parameter sets beside the SSD |
-| `fmus/*.fmu` | the same FMUs, for use one by one |
+| `FlexibleRobot.ssp` | `SystemStructure.ssd` (4 components, 18 connections, default experiment 0–42 s at 1 ms in the `com.opensimulationplatform` annotation), the FMI 2.0 FMUs under `resources/`, the six parameter sets beside the SSD |
+| `FlexibleRobot-fmi3.ssp` | the same system with the FMI 3.0 FMUs |
+| `fmus/*.fmu`, `fmus3/*.fmu` | the FMI 2.0 and FMI 3.0 FMUs, for use one by one |
 | `scenarios/*.ssv` | the six scenarios' parameter sets, names `instance.parameter` |
+
+(This folder holds FMI {" and ".join(f"{v}.0" for v in versions)}.)
+
+## Which tools take which
+
+| tool | FMI 2.0 (`fmus/`, `FlexibleRobot.ssp`) | FMI 3.0 (`fmus3/`, `FlexibleRobot-fmi3.ssp`) |
+|---|---|---|
+| fmpy (`simulate_fmu`, `FMU2Slave`/`FMU3Slave`) | yes | yes |
+| ecos (`ecospy`) | yes, FMUs and SSP | yes, FMUs and SSP |
+| libcosim (`libcosimpy` 0.0.6) | yes, FMUs and SSP | no: it cannot load FMI 3.0 (it returns no slave and then crashes; libcosim issue #741) |
+| FMI importers of tools (Simulink, Dymola, OMSimulator, your own C host) | yes, as any FMI 2.0 co-simulation FMU (see section 3 for the Python they need) | where the tool imports FMI 3.0 co-simulation |
+
+The two versions give bit-identical results. In FMI 3.0, `fmi3DoStep` leaves
+`eventHandlingNeeded` and `earlyReturn` as the importer initialised them (pythonfmu3 writes
+only the status and `terminateSimulation`); these FMUs have no events and never return
+early, so initialise them to false.
 
 ## 1. The Python the FMUs need
 

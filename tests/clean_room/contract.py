@@ -15,7 +15,7 @@ import numpy as np
 from fmpy.fmi1 import FMICallException
 
 from .checks import FMI2_STATUS_DISCARD, FMI2_STATUS_ERROR, _drive, read_csv
-from .instance import input_and_output_names, open_instance
+from .instance import INTEGER_TYPES, REAL_TYPES, input_and_output_names, open_instance
 
 STEP = 1e-3
 
@@ -65,7 +65,7 @@ def start_value(variable):
     """The start value of ``variable`` (fmpy keeps it as the model description's text)."""
     if variable.type == "Boolean":
         return variable.start in ("true", "1")
-    return int(variable.start) if variable.type == "Integer" else float(variable.start)
+    return int(variable.start) if variable.type in INTEGER_TYPES else float(variable.start)
 
 
 def _other_value(variable):
@@ -73,7 +73,7 @@ def _other_value(variable):
     start = start_value(variable)
     if variable.type == "Boolean":
         return not start
-    if variable.type == "Integer":
+    if variable.type in INTEGER_TYPES:
         return -start if variable.name == "elbow" else start + 1
     return start * 1.5 if start else 0.5
 
@@ -142,9 +142,9 @@ def value_reference_misuse(spec):
             _, outputs = input_and_output_names(spec["fmu"])
             unknown = max(v.valueReference for v in instance.description.modelVariables) + 100
             integer = next((v for v in instance.description.modelVariables
-                            if v.type == "Integer"), None)
+                            if v.type in INTEGER_TYPES), None)
             real_parameter = next(v for v in instance.description.modelVariables
-                                  if v.type == "Real" and v.causality == "parameter")
+                                  if v.type in REAL_TYPES and v.causality == "parameter")
 
             def misuse(instance, k):
                 if k != 5:
@@ -271,7 +271,7 @@ def fmu_state(spec):
         garbage = other.slave.deSerializeFMUstate(b"not a state")
         count = len(other.log)
         other.slave.setFMUstate(garbage)
-        assert "fmi2SetFMUstate refused" in _errors_since(other, count)
+        assert "SetFMUstate refused" in _errors_since(other, count)
         other.slave.freeFMUstate(garbage)
     np.testing.assert_array_equal(elsewhere, first)
 

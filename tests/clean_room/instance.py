@@ -1,8 +1,11 @@
-"""A small context manager around ``fmpy.fmi2.FMU2Slave``, independent of the project.
+"""A small context manager around ``fmpy.fmi2.FMU2Slave`` or ``fmpy.fmi3.FMU3Slave``,
+independent of the project.
 
 It instantiates with logging on (pythonfmu drops every message otherwise), keeps the
 FMU's log messages, resolves variable names to value references and always frees the
-instance.  It imports nothing of the project, so it also serves the clean room.
+instance.  An FMI 3.0 FMU is driven through :class:`Fmi3AsFmi2`, which gives
+``FMU3Slave`` the FMI 2.0 names the checks call, so every check runs on both versions.
+It imports nothing of the project, so it also serves the clean room.
 """
 
 from __future__ import annotations
@@ -14,8 +17,41 @@ import fmpy
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
                        fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, calloc, free)
+from fmpy.fmi3 import FMU3Slave
 
 FMI2_STATUS_FATAL = 4
+
+#: The variable types of both versions by what they hold.
+REAL_TYPES, INTEGER_TYPES = ("Real", "Float64"), ("Integer", "Int32")
+
+
+class Fmi3AsFmi2:
+    """An ``FMU3Slave`` under FMI 2.0 names: setReal is fmi3SetFloat64, setupExperiment keeps
+    the start time for fmi3EnterInitializationMode, doStep raises on Discard as fmpy does."""
+
+    _ALIASES = {"setReal": "setFloat64", "getReal": "getFloat64", "setInteger": "setInt32",
+                "getInteger": "getInt32", "getFMUstate": "getFMUState",
+                "setFMUstate": "setFMUState", "freeFMUstate": "freeFMUState",
+                "serializeFMUstate": "serializeFMUState"}
+
+    def __init__(self, slave: FMU3Slave):
+        self._slave = slave
+        self._start_time = 0.0
+
+    def __getattr__(self, name):
+        return getattr(self._slave, self._ALIASES.get(name, name))
+
+    def setupExperiment(self, startTime=0.0, stopTime=None):
+        self._start_time = startTime
+
+    def enterInitializationMode(self):
+        self._slave.enterInitializationMode(startTime=self._start_time)
+
+    def doStep(self, currentCommunicationPoint, communicationStepSize):
+        self._slave.doStep(currentCommunicationPoint, communicationStepSize)
+
+    def deSerializeFMUstate(self, data):
+        return self._slave.deserializeFMUState(data)
 
 _extracted: dict[Path, tuple] = {}
 
@@ -46,16 +82,26 @@ class Instance:
         self.description, folder = description_and_folder(fmu)
         self.variables = {v.name: v for v in self.description.modelVariables}
         self.log: list[tuple[int, str, str]] = []
-        self.slave = FMU2Slave(guid=self.description.guid, unzipDirectory=folder,
-                               modelIdentifier=self.description.coSimulation.modelIdentifier,
-                               instanceName=instance_name)
+        #: 2 or 3, from the model description.
+        self.fmi_version = int(self.description.fmiVersion[0])
 
-        def logger(environment, instance, status, category, message):
+        def keep(status, category, message):
             self.log.append((status, (category or b"").decode("utf-8", "replace"),
-                             message.decode("utf-8", "replace")))
+                             (message or b"").decode("utf-8", "replace")))
 
+        identifier = self.description.coSimulation.modelIdentifier
+        if self.fmi_version == 3:
+            slave = FMU3Slave(guid=self.description.instantiationToken, unzipDirectory=folder,
+                              modelIdentifier=identifier, instanceName=instance_name)
+            slave.instantiate(loggingOn=True,
+                              logMessage=lambda environment, *entry: keep(*entry))
+            self.slave = Fmi3AsFmi2(slave)
+            return
+        self.slave = FMU2Slave(guid=self.description.guid, unzipDirectory=folder,
+                               modelIdentifier=identifier, instanceName=instance_name)
         self._callbacks = fmi2CallbackFunctions()  # owns the C callbacks while the instance lives
-        self._callbacks.logger = fmi2CallbackLoggerTYPE(logger)
+        self._callbacks.logger = fmi2CallbackLoggerTYPE(
+            lambda environment, instance, *entry: keep(*entry))
         self._callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
         self._callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
         self.slave.instantiate(callbacks=self._callbacks, loggingOn=True)

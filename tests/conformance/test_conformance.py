@@ -37,14 +37,27 @@ def case(request):
     return request.param
 
 
+@pytest.fixture(params=[2, 3], ids=["fmi2", "fmi3"])
+def fmi_version(request):
+    """Every FMU is built and checked as FMI 2.0 and as FMI 3.0."""
+    return request.param
+
+
 @pytest.fixture
-def fmu(case, built_fmus) -> Path:
-    return built_fmus[case.model]
+def fmu(case, fmus_by_version, fmi_version) -> Path:
+    return fmus_by_version[fmi_version][case.model]
 
 
 def _description_tree(fmu):
     with zipfile.ZipFile(fmu) as archive:
         return etree.fromstring(archive.read("modelDescription.xml"))
+
+
+def _variables(tree):
+    """``(name, element holding type attributes)`` of every variable, FMI 2.0 or 3.0."""
+    if tree.get("fmiVersion").startswith("2"):
+        return [(v.get("name"), v[0]) for v in tree.iter("ScalarVariable")]
+    return [(v.get("name"), v) for v in tree.find("ModelVariables")]
 
 
 def test_every_fmu_has_a_case():
@@ -55,8 +68,9 @@ def test_fmpy_validation_reports_no_problem(fmu):
     assert validate_fmu(str(fmu)) == []
 
 
-def test_model_description_is_valid_against_the_fmi2_schema(fmu):
-    schema_file = Path(fmpy.__file__).parent / "schema" / "fmi2" / "fmi2ModelDescription.xsd"
+def test_model_description_is_valid_against_the_fmi_schema(fmu, fmi_version):
+    schema_file = (Path(fmpy.__file__).parent / "schema" / f"fmi{fmi_version}"
+                   / f"fmi{fmi_version}ModelDescription.xsd")
     schema = etree.XMLSchema(etree.parse(str(schema_file)))
     tree = _description_tree(fmu)
     assert schema.validate(tree), schema.error_log
@@ -66,18 +80,27 @@ def test_every_variable_has_a_description_and_every_real_a_declared_unit(fmu):
     """Only a covariance over the mixed-unit state may go without one, and must say so."""
     tree = _description_tree(fmu)
     declared_units = {u.get("name") for u in tree.iter("Unit")}
-    for variable in tree.iter("ScalarVariable"):
-        description = variable.get("description")
-        assert description, variable.get("name")
-        real = variable.find("Real")
-        if real is not None and "mixed units" not in description:
-            assert real.get("unit") in declared_units, variable.get("name")
+    for name, typed in _variables(tree):
+        description = typed.getparent().get("description") or typed.get("description")
+        assert description, name
+        if typed.tag in ("Real", "Float64") and "mixed units" not in description:
+            assert typed.get("unit") in declared_units, name
 
 
-def test_the_fmu_readme_holds_the_current_variable_table(case, fmu):
-    """Regenerate with ``cosim describe <Model>`` when a variable changes."""
+def test_the_fmu_readme_holds_the_current_variable_table(case, built_fmus):
+    """The FMI 2.0 table; regenerate with ``cosim describe <Model>`` when a variable changes."""
     readme = (case.folder / "README.md").read_text(encoding="utf-8")
-    assert variable_table(fmu) in readme
+    assert variable_table(built_fmus[case.model]) in readme
+
+
+def test_both_versions_declare_the_same_variables(case, built_fmus, built_fmus3):
+    """Same names, causalities, variabilities, starts, ranges and units; FMI 3.0 adds time."""
+    def table(fmu):
+        return {v.name: (v.causality, v.variability, v.start, v.min, v.max, v.unit)
+                for v in fmpy.read_model_description(str(fmu)).modelVariables}
+    three = table(built_fmus3[case.model])
+    assert three.pop("time")[0] == "independent"
+    assert three == table(built_fmus[case.model])
 
 
 def test_fmu_state_capabilities_are_declared(fmu):
@@ -126,19 +149,19 @@ DECLARED_RANGES = {
 
 def test_declared_ranges(case, fmu):
     tree = _description_tree(fmu)
-    declared = {v.get("name"): (v[0].get("min"), v[0].get("max")) for v in tree.iter("ScalarVariable")}
+    declared = {name: (typed.get("min"), typed.get("max")) for name, typed in _variables(tree)}
     for name, expected in DECLARED_RANGES[case.model].items():
         assert declared[name] == expected, name
 
 
-def test_fmu_manipulation_toolbox_reports_the_fmu_compliant(fmu):
+def test_fmu_manipulation_toolbox_reports_the_fmu_compliant(fmu, fmi_version):
     """An independent checker (fmutool -check: XSD and semantics of the model description)."""
     result = subprocess.run([str(Path(sys.executable).parent / "fmutool"), "-input", str(fmu),
                              "-check"], capture_output=True, text=True)
     report = result.stdout + result.stderr
     assert result.returncode == 0, report
-    assert "This FMU seems to be compliant with FMI-2.0." in report, report
-    assert "No semantic error against the FMI-2 standard." in report, report
+    assert f"This FMU seems to be compliant with FMI-{fmi_version}.0." in report, report
+    assert f"No semantic error against the FMI-{fmi_version} standard." in report, report
 
 
 def test_fmu_manipulation_toolbox_catches_a_broken_description(built_fmus, tmp_path):
@@ -163,7 +186,8 @@ def test_every_output_is_an_initial_unknown(fmu):
     assert {u.variable.name for u in description.initialUnknowns} == outputs
 
 
-def test_the_fmu_bundles_its_code_under_a_private_name_identical_to_the_source(case, fmu):
+def test_the_fmu_bundles_its_code_under_a_private_name_identical_to_the_source(case, fmu,
+                                                                            fmi_version):
     source = FMU_SOURCES[case.model]
     package = bundled_package(fmu)
     assert package.startswith(f"_{source.package}_")
@@ -171,24 +195,26 @@ def test_the_fmu_bundles_its_code_under_a_private_name_identical_to_the_source(c
         names = archive.namelist()
         bundled = {n.removeprefix(f"resources/{package}/") for n in names
                    if n.startswith(f"resources/{package}/")}
-        assert bundled == set(source.bundled_files())
-        for name, module in source.bundled_files().items():
+        assert bundled == set(source.bundled_files(fmi_version=fmi_version))
+        for name, module in source.bundled_files(fmi_version=fmi_version).items():
             assert archive.read(f"resources/{package}/{name}") == module.read_bytes(), name
         entry = archive.read(f"resources/{package}{ENTRY_SUFFIX}.py").decode()
         assert f"from {package}.{source.package} import slave as _model\n" in entry
-        assert f"class {case.model}(_model.{case.model}, _fmi.Fmi2Adapter):" in entry
-        assert not any(n.endswith("fmi_slave_support/fmi3.py") for n in names)
+        bases = {2: "_fmi.Fmi2Adapter", 3: "_fmi.Fmi3Adapter, Fmi3Slave"}[fmi_version]
+        assert f"class {case.model}(_model.{case.model}, {bases}):" in entry
+        other = 5 - fmi_version
+        assert not any(n.endswith(f"fmi_slave_support/fmi{other}.py") for n in names)
         requirements = archive.read("resources/requirements.txt").decode().split()
         assert requirements == list(source.requirements)
     # Nothing else of ours at the top of resources/ (pythonfmu adds its own package).
     top = {n.split("/")[1] for n in names if n.startswith("resources/")}
     assert top == {package, f"{package}{ENTRY_SUFFIX}.py", "requirements.txt", "slavemodule.txt",
-                   "pythonfmu"}
+                   {2: "pythonfmu", 3: "pythonfmu3"}[fmi_version]}
 
 
-def test_private_names_differ_between_fmus(built_fmus):
-    names = {bundled_package(fmu) for fmu in built_fmus.values()}
-    assert len(names) == len(FMU_SOURCES)
+def test_private_names_differ_between_fmus_and_versions(built_fmus, built_fmus3):
+    names = {bundled_package(fmu) for fmu in [*built_fmus.values(), *built_fmus3.values()]}
+    assert len(names) == 2 * len(FMU_SOURCES)
 
 
 @pytest.mark.parametrize("check", ["cross_check", "life_cycle", "simulate_with_fmpy",
@@ -211,8 +237,9 @@ def test_the_cross_check_pair_is_what_the_independent_implementation_gives(case)
 
 @pytest.mark.parametrize("case", [c for c in CASES if c.seed_parameter],
                          ids=lambda c: c.model)
-def test_same_seed_is_bit_identical_and_another_seed_differs(case, built_fmus, clean_room):
-    clean_room.check("seeds", **case.spec(built_fmus[case.model]))
+def test_same_seed_is_bit_identical_and_another_seed_differs(case, fmus_by_version, fmi_version,
+                                                            clean_room):
+    clean_room.check("seeds", **case.spec(fmus_by_version[fmi_version][case.model]))
 
 
 BAD_PARAMETERS = [(c, name, value) for c in CASES for name, value in c.bad_parameters]
@@ -220,9 +247,10 @@ BAD_PARAMETERS = [(c, name, value) for c in CASES for name, value in c.bad_param
 
 @pytest.mark.parametrize("case, name, value", BAD_PARAMETERS,
                          ids=[f"{c.model}-{n}={v!r}" for c, n, v in BAD_PARAMETERS])
-def test_invalid_parameter_is_refused_naming_it_and_its_value(case, name, value, built_fmus,
-                                                              clean_room):
-    clean_room.check("bad_parameter", **case.spec(built_fmus[case.model], name=name, value=value))
+def test_invalid_parameter_is_refused_naming_it_and_its_value(case, name, value, fmus_by_version,
+                                                              fmi_version, clean_room):
+    fmu = fmus_by_version[fmi_version][case.model]
+    clean_room.check("bad_parameter", **case.spec(fmu, name=name, value=value))
 
 
 def test_parameter_fixed_during_initialisation_mode_clears_the_refusal(case, fmu, clean_room):
@@ -239,9 +267,11 @@ def test_only_the_trajectory_has_no_input():
 
 @pytest.mark.parametrize("bad_value", [float("nan"), float("inf"), float("-inf")])
 @pytest.mark.parametrize("case", WITH_INPUTS, ids=lambda c: c.model)
-def test_non_finite_input_discards_the_step_naming_input_and_time(case, built_fmus, clean_room,
+def test_non_finite_input_discards_the_step_naming_input_and_time(case, fmus_by_version,
+                                                                  fmi_version, clean_room,
                                                                   bad_value):
-    clean_room.check("non_finite_input", **case.spec(built_fmus[case.model], bad_value=bad_value))
+    fmu = fmus_by_version[fmi_version][case.model]
+    clean_room.check("non_finite_input", **case.spec(fmu, bad_value=bad_value))
 
 
 CONTRACT_ROWS = ["fixed_parameters_after_initialisation", "tunable_parameters",

@@ -44,7 +44,9 @@ class Fmi3Adapter(Fmi3Slave):
                                                     step_size=step)
 
     def declare_builtin_variables(self):
+        """FMI 3.0's independent variable ``time`` [s]."""
         self._declare(_Variable("time", float, "independent"), "Simulation time")
+        self._note_unit("time", "s")
 
     def declare_variable(self, variable, description: str) -> int:
         """Register ``variable`` (a ``logic._Variable``) with pythonfmu3; its value reference."""
