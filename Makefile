@@ -35,6 +35,7 @@ bench: build
 	$(BIN)/python benchmarks/controller_step.py
 	$(BIN)/python benchmarks/scenario.py
 	$(BIN)/python benchmarks/sweep.py
+	$(BIN)/python benchmarks/fmi3_twins.py
 
 clean:
 	rm -rf build results sweep .pytest_cache

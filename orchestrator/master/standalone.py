@@ -76,7 +76,10 @@ def simulate_alone(fmu: Path, stop_time: float, step_size: float, start_values: 
         raise ValueError(f"{fmu.name}: no variable named {', '.join(unknown)}")
     messages = []
 
-    def keep_message(environment, instance, status, category, message):
+    def keep_message(*entry):
+        # FMI 2.0: (environment, instance, status, category, message);
+        # FMI 3.0: (environment, status, category, message).
+        status, message = entry[-3], entry[-1]
         if status >= _WARNING:
             messages.append(message.decode("utf-8", "replace"))
 

@@ -36,9 +36,10 @@ def _set(simulation, identifier, value):
         simulation.set_real(identifier, float(value))
 
 
+@pytest.mark.parametrize("version", [2, 3], ids=["fmi2", "fmi3"])
 @pytest.mark.parametrize("case", CASES, ids=[c.model for c in CASES])
-def test_each_fmu_alone_in_ecos_equals_the_same_fmu_through_fmpy(case, built_fmus):
-    fmu = built_fmus[case.model]
+def test_each_fmu_alone_in_ecos_equals_the_same_fmu_through_fmpy(case, fmus_by_version, version):
+    fmu = fmus_by_version[version][case.model]
     input_names, inputs, output_names = cross_check_table(case)
     structure = EcosSimulationStructure()
     structure.add_model("alone", str(fmu))
@@ -58,10 +59,14 @@ def test_each_fmu_alone_in_ecos_equals_the_same_fmu_through_fmpy(case, built_fmu
 
 
 @pytest.mark.slow
+@pytest.mark.parametrize("version", [2, 3], ids=["fmi2", "fmi3"])
 @pytest.mark.parametrize("scenario", ["baseline", "fls-lqg-flaekf"])
-def test_the_ssp_in_ecos_equals_our_master_in_jacobi_mode(ssp_package, tmp_path, scenario):
+def test_the_ssp_in_ecos_equals_our_master_in_jacobi_mode(ssp_package, ssp_package3, tmp_path,
+                                                          scenario, version):
     """Plant variables equal at every step (measured: exactly); the controller's one sample
-    later (see FEEDTHROUGH_PREFIXES); 1e-9 relative allowed."""
+    later (see FEEDTHROUGH_PREFIXES); 1e-9 relative allowed.  The FMI 3.0 package
+    (FlexibleRobot-fmi3.ssp) the same way."""
+    ssp_package = {2: ssp_package, 3: ssp_package3}[version]
     simulation = EcosSimulation(step_size=STEP, ssp_path=str(ssp_package))
     for name, value in scenario_parameters(ssp_package, scenario).items():
         _set(simulation, name.replace(".", "::"), value)
