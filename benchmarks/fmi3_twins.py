@@ -17,7 +17,7 @@ import time
 
 from flexible_robot_cosim.orchestrator.master.fmu_slave import FmuSlave
 from flexible_robot_cosim.orchestrator.master.scenario import run_scenario
-from flexible_robot_cosim.orchestrator.packaging.fmu_build import FMU_SOURCES
+from flexible_robot_cosim.orchestrator.packaging.fmu_build import COSIMULATION_MODELS
 
 TARGET_RATIO = 1.3
 STEP = 1e-3
@@ -65,7 +65,7 @@ def main():
     args = parser.parse_args()
     print("| FMU | FMI 2.0 [us/step] | FMI 3.0 [us/step] | ratio |")
     print("|---|---|---|---|")
-    for model in FMU_SOURCES:
+    for model in COSIMULATION_MODELS:
         slaves, runs = zip(*(_stepper(args.build_dir / folder / f"{model}.fmu", model)
                              for folder in ("fmus", "fmus3")))
         samples = {0: [], 1: []}

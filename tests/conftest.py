@@ -3,7 +3,7 @@ temporary folder, and the clean room they are checked in is made once per sessio
 
 import pytest
 
-from flexible_robot_cosim.orchestrator.packaging.fmu_build import FMU_SOURCES, build_all
+from flexible_robot_cosim.orchestrator.packaging.fmu_build import build_all
 from flexible_robot_cosim.orchestrator.ssp_io.package import pack_ssp
 
 from .clean_room_venv import make_clean_room
@@ -18,13 +18,13 @@ def build_dir(tmp_path_factory):
 @pytest.fixture(scope="session")
 def built_fmus(build_dir):
     """Paths of every freshly built FMI 2.0 FMU, by model name."""
-    return dict(zip(FMU_SOURCES, build_all(build_dir / "fmus")))
+    return {fmu.stem: fmu for fmu in build_all(build_dir / "fmus")}
 
 
 @pytest.fixture(scope="session")
 def built_fmus3(build_dir):
-    """Paths of every freshly built FMI 3.0 FMU, by model name."""
-    return dict(zip(FMU_SOURCES, build_all(build_dir / "fmus3", fmi_version=3)))
+    """Paths of every freshly built FMI 3.0 FMU (the Model Exchange plant too), by model name."""
+    return {fmu.stem: fmu for fmu in build_all(build_dir / "fmus3", fmi_version=3)}
 
 
 @pytest.fixture(scope="session")

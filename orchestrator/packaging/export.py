@@ -45,7 +45,8 @@ def export(build_dir: Path, destination: Path, versions=(2, 3)) -> list[Path]:
     ValueError
         If something is not built yet.
     """
-    built = {version: ([build_dir / PACKAGES[version][1] / f"{model}.fmu" for model in FMU_SOURCES],
+    built = {version: ([build_dir / PACKAGES[version][1] / f"{model}.fmu"
+                        for model, source in FMU_SOURCES.items() if version in source.fmi_versions],
                        build_dir / "ssp" / PACKAGES[version][0]) for version in versions}
     missing = [str(p) for fmus, package in built.values() for p in (*fmus, package)
                if not p.exists()]

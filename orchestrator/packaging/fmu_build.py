@@ -67,12 +67,24 @@ class FmuSource:
         Subpackages of ``FMUS_PACKAGE.shared`` bundled beside it.
     requirements : tuple of str
         Lines of the FMU's ``resources/requirements.txt``.
+    module : str
+        The module of the package that defines the model class.
+    model_exchange : bool
+        An FMI 3.0 Model Exchange model (built for FMI 3.0 only) rather than a
+        co-simulation slave (built for both versions).
     """
 
     model: str
     package: str
     shared: tuple[str, ...]
     requirements: tuple[str, ...]
+    module: str = "slave"
+    model_exchange: bool = False
+
+    @property
+    def fmi_versions(self) -> tuple[int, ...]:
+        """The FMI versions this FMU is built for."""
+        return (3,) if self.model_exchange else tuple(FMI_VERSIONS)
 
     @property
     def folder(self) -> Path:
@@ -119,8 +131,14 @@ FMU_SOURCES = {
                   _FUZZY_REQUIREMENTS),
         FmuSource("SquareTrajectory", "square_trajectory",
                   ("fmi_slave_support", "model_parameters"), ()),
+        FmuSource("FlexibleRobotME", "flexible_robot",
+                  ("fmi_slave_support", "model_parameters", "rigid_arm"), ("numpy>=1.24",),
+                  module="model_exchange", model_exchange=True),
     )
 }
+
+#: The co-simulation FMUs, the components of the SSP packages.
+COSIMULATION_MODELS = tuple(m for m, source in FMU_SOURCES.items() if not source.model_exchange)
 
 #: Suffix of the entry module beside the private package (``slavemodule.txt`` names it).
 ENTRY_SUFFIX = "_entry"
@@ -129,7 +147,7 @@ ENTRY_SUFFIX = "_entry"
 #: the version's wrapper (pythonfmu3 finds the class by ``Fmi3Slave`` among its bases).
 _ENTRY_CLASS = {
     2: '''from {package}.shared.fmi_slave_support import fmi2 as _fmi
-from {package}.{subpackage} import slave as _model
+from {package}.{subpackage} import {module} as _model
 
 
 class {model}(_model.{model}, _fmi.Fmi2Adapter):
@@ -138,11 +156,20 @@ class {model}(_model.{model}, _fmi.Fmi2Adapter):
     3: '''from pythonfmu3 import Fmi3Slave
 
 from {package}.shared.fmi_slave_support import fmi3 as _fmi
-from {package}.{subpackage} import slave as _model
+from {package}.{subpackage} import {module} as _model
 
 
 class {model}(_model.{model}, _fmi.Fmi3Adapter, Fmi3Slave):
     """{model} on pythonfmu3's FMI 3.0 Fmi3Slave."""
+''',
+    "me": '''from pythonfmu3.fmi3slave import Fmi3SlaveBase
+
+from {package}.shared.fmi_slave_support import fmi3 as _fmi
+from {package}.{subpackage} import {module} as _model
+
+
+class {model}(_model.{model}, _fmi.Fmi3ModelExchangeAdapter, Fmi3SlaveBase):
+    """{model} on pythonfmu3's FMI 3.0 Model Exchange."""
 ''',
 }
 
@@ -237,15 +264,17 @@ def build_fmu(source: FmuSource, destination: Path, root: Path | None = None,
     fmi_version : int
         2 (pythonfmu, ``Fmi2Slave``) or 3 (pythonfmu3, ``Fmi3Slave``).
     """
-    if fmi_version not in FMI_VERSIONS:
-        raise ValueError(f"FMI version {fmi_version!r}: this project builds 2 and 3")
+    if fmi_version not in source.fmi_versions:
+        raise ValueError(f"{source.model} is built for FMI {source.fmi_versions}, "
+                         f"not {fmi_version!r}")
     destination.mkdir(parents=True, exist_ok=True)
     files = source.bundled_files(root, fmi_version)
     requirements_text = "\n".join(source.requirements) + "\n"
     package = private_package_name(source, files, requirements_text, fmi_version)
     entry = package + ENTRY_SUFFIX
-    entry_class = _ENTRY_CLASS[fmi_version].format(model=source.model, package=package,
-                                                   subpackage=source.package)
+    template = _ENTRY_CLASS["me" if source.model_exchange else fmi_version]
+    entry_class = template.format(model=source.model, package=package,
+                                  subpackage=source.package, module=source.module)
     with tempfile.TemporaryDirectory(prefix=f"build_{source.model}_") as staging_name:
         staging = Path(staging_name)
         for name, module in files.items():
@@ -265,9 +294,11 @@ def build_fmu(source: FmuSource, destination: Path, root: Path | None = None,
 
 
 def build_all(destination: Path, models=None, fmi_version: int = 2) -> list[Path]:
-    """Build every FMU (or those named in ``models``) of one FMI version into ``destination``."""
+    """Build every FMU (or those named in ``models``) of one FMI version into ``destination``;
+    a model not built for that version (the Model Exchange one for FMI 2.0) is skipped."""
     names = list(FMU_SOURCES) if models is None else list(models)
     unknown = [name for name in names if name not in FMU_SOURCES]
     if unknown:
         raise ValueError(f"unknown FMU {', '.join(unknown)}; known: {', '.join(FMU_SOURCES)}")
-    return [build_fmu(FMU_SOURCES[name], destination, fmi_version=fmi_version) for name in names]
+    return [build_fmu(FMU_SOURCES[name], destination, fmi_version=fmi_version) for name in names
+            if fmi_version in FMU_SOURCES[name].fmi_versions]

@@ -21,7 +21,7 @@ from fmpy.validation import validate_fmu
 from lxml import etree
 
 from flexible_robot_cosim.orchestrator.packaging.fmu_build import (
-    ENTRY_SUFFIX, FMU_SOURCES, build_fmu, bundled_package, fmus_folder)
+    COSIMULATION_MODELS, ENTRY_SUFFIX, FMU_SOURCES, build_fmu, bundled_package, fmus_folder)
 from flexible_robot_cosim.orchestrator.packaging.fmu_docs import variable_table
 from tests.clean_room.checks import read_csv
 from tests.clean_room_venv import clean_environment
@@ -61,7 +61,8 @@ def _variables(tree):
 
 
 def test_every_fmu_has_a_case():
-    assert sorted(case_ids) == sorted(FMU_SOURCES)
+    """Every co-simulation FMU; the Model Exchange plant has its own tests."""
+    assert sorted(case_ids) == sorted(COSIMULATION_MODELS)
 
 
 def test_fmpy_validation_reports_no_problem(fmu):
@@ -120,7 +121,8 @@ def test_every_unit_is_defined_by_its_si_base_units(fmu):
 
 #: Written out here, not taken from the code under test.
 EXPECTED_BASE_UNITS = {
-    "1": {}, "rad": {"rad": 1}, "rad/s": {"rad": 1, "s": -1}, "rad2": {"rad": 2},
+    "1": {}, "rad": {"rad": 1}, "rad/s": {"rad": 1, "s": -1}, "rad/s2": {"rad": 1, "s": -2},
+    "1/s2": {"s": -2}, "rad2": {"rad": 2},
     "rad2/s2": {"rad": 2, "s": -2}, "1/s": {"s": -1}, "1/m": {"m": -1}, "s": {"s": 1},
     "m": {"m": 1}, "m/s": {"m": 1, "s": -1}, "m/s2": {"m": 1, "s": -2}, "kg": {"kg": 1},
     "kg/m": {"kg": 1, "m": -1}, "kg.m2": {"kg": 1, "m": 2}, "N/m": {"kg": 1, "s": -2},
@@ -214,7 +216,7 @@ def test_the_fmu_bundles_its_code_under_a_private_name_identical_to_the_source(c
 
 def test_private_names_differ_between_fmus_and_versions(built_fmus, built_fmus3):
     names = {bundled_package(fmu) for fmu in [*built_fmus.values(), *built_fmus3.values()]}
-    assert len(names) == 2 * len(FMU_SOURCES)
+    assert len(names) == len(built_fmus) + len(built_fmus3) == 2 * len(FMU_SOURCES) - 1
 
 
 @pytest.mark.parametrize("check", ["cross_check", "life_cycle", "simulate_with_fmpy",

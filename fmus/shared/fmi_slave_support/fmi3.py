@@ -15,11 +15,13 @@ from __future__ import annotations
 
 from xml.etree.ElementTree import Element, SubElement
 
-from pythonfmu3 import Boolean, Fmi3Causality, Fmi3Slave, Fmi3Status, Fmi3Variability
+from pythonfmu3 import Boolean, Fmi3Causality, Fmi3Status, Fmi3Variability
 from pythonfmu3 import Float64, Int32
+from pythonfmu3.cosimulation import CoSimulation
 from pythonfmu3.default_experiment import DefaultExperiment
 from pythonfmu3.enums import Fmi3Initial
-from pythonfmu3.fmi3slave import Fmi3StepResult
+from pythonfmu3.fmi3slave import Fmi3SlaveBase, Fmi3StepResult
+from pythonfmu3.modelexchange import ModelExchange
 
 from .logic import SlaveLogic, _Variable
 from .units import base_unit_attributes
@@ -29,14 +31,14 @@ _OK = Fmi3StepResult(status=Fmi3Status.ok)
 _DISCARD = Fmi3StepResult(status=Fmi3Status.discard)
 
 
-class Fmi3Adapter(Fmi3Slave):
-    """The pythonfmu3 side of an FMI 3.0 slave; an FMU's class is
-    ``(Model, Fmi3Adapter, Fmi3Slave)`` (pythonfmu3 finds it by that base's name)."""
+class _Fmi3Wrapper(Fmi3SlaveBase):
+    """What the co-simulation and the Model Exchange wrappers share."""
 
     FMI = "fmi3"
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
+        self.time = 0.0  # pythonfmu3's ModelExchange checks it right after this __init__
         for attribute in ("description", "author", "version"):  # pythonfmu3 reads the instance's
             setattr(self, attribute, getattr(type(self), attribute, None))
         start, stop, step = self.experiment
@@ -59,6 +61,13 @@ class Fmi3Adapter(Fmi3Slave):
         elif variable.causality == "independent":
             options = dict(causality=Fmi3Causality.independent,
                            variability=Fmi3Variability.continuous)
+        elif variable.causality == "state":
+            options = dict(causality=Fmi3Causality.local, variability=Fmi3Variability.continuous,
+                           initial=Fmi3Initial.exact, setter=self.state_setter(variable.name))
+        elif variable.causality == "derivative":
+            options = dict(causality=Fmi3Causality.local, variability=Fmi3Variability.continuous,
+                           initial=Fmi3Initial.calculated,
+                           derivative=self._value_references[variable.state])
         else:
             options = dict(causality=Fmi3Causality.output, variability=Fmi3Variability.continuous,
                            initial=Fmi3Initial.calculated)
@@ -116,10 +125,6 @@ class Fmi3Adapter(Fmi3Slave):
     def exit_initialization_mode(self):
         self._exit_initialisation()
 
-    def do_step(self, current_time: float, step_size: float) -> Fmi3StepResult:
-        """fmi3OK, or fmi3Discard where the FMI 2.0 twin returns fmi2Discard."""
-        return _OK if self._step(current_time, step_size) is None else _DISCARD
-
     def terminate(self):
         self._terminate()
 
@@ -140,9 +145,12 @@ class Fmi3Adapter(Fmi3Slave):
         variable step sizes and the FMU-state capabilities."""
         root = super().to_xml(model_options)
         cosimulation = root.find("CoSimulation")
-        cosimulation.set("canHandleVariableCommunicationStepSize", "true")
-        cosimulation.set("canGetAndSetFMUState", "true")
-        cosimulation.set("canSerializeFMUState", "true")
+        if cosimulation is not None:
+            cosimulation.set("canHandleVariableCommunicationStepSize", "true")
+            cosimulation.set("canGetAndSetFMUState", "true")
+            cosimulation.set("canSerializeFMUState", "true")
+        else:  # Model Exchange: no FMU state (the integrator's states are variables)
+            cosimulation = root.find("ModelExchange")
         described = {name: (unit, low, high) for name, unit, low, high in self.described_variables()}
         units = sorted({unit for unit, _, _ in described.values() if unit is not None})
         if units:
@@ -164,3 +172,25 @@ class Fmi3Adapter(Fmi3Slave):
                 if depends_on is not None:
                     unknown.set("dependencies", " ".join(map(str, depends_on)))
         return root
+
+
+class Fmi3Adapter(_Fmi3Wrapper, CoSimulation):
+    """The pythonfmu3 side of an FMI 3.0 co-simulation slave; an FMU's class is
+    ``(Model, Fmi3Adapter, Fmi3Slave)`` (pythonfmu3 finds it by that base's name)."""
+
+    def do_step(self, current_time: float, step_size: float) -> Fmi3StepResult:
+        """fmi3OK, or fmi3Discard where the FMI 2.0 twin returns fmi2Discard."""
+        return _OK if self._step(current_time, step_size) is None else _DISCARD
+
+
+class Fmi3ModelExchangeAdapter(_Fmi3Wrapper, ModelExchange):
+    """The pythonfmu3 side of an FMI 3.0 Model Exchange model; an FMU's class is
+    ``(Model, Fmi3ModelExchangeAdapter, Fmi3SlaveBase)``.  The importer's solver integrates
+    the states the model registered with ``add_state``."""
+
+    def get_continuous_state_derivatives(self):
+        return self.state_derivatives()
+
+    def set_time(self, time: float):
+        self.time = time
+        self._outputs_stale = True

@@ -85,10 +85,12 @@ class _Variable:
 
     name: str
     kind: type
-    causality: str  # "parameter", "input", "output" or "independent" (FMI 3.0's time)
+    causality: str  # "parameter", "input", "output", "independent" (FMI 3.0's time), or
+    # for Model Exchange "state" (a continuous state) and "derivative" (its time derivative)
     tunable: bool = False
     feedthrough: bool = False
     group: type | None = None  # the parameter dataclass it belongs to
+    state: str | None = None  # for a derivative: the name of its state
 
 
 class SlaveLogic:
@@ -139,6 +141,7 @@ class SlaveLogic:
         self._output_values: list[float] = []
         self._input_names: list[str] = []
         self._parameter_names: list[str] = []
+        self._state_names: list[str] = []
         self._variables: dict[int, _Variable] = {}
         self._value_references: dict[str, int] = {}
         self._output_index: dict[int, int] = {}  # value reference -> position in the outputs
@@ -239,6 +242,37 @@ class SlaveLogic:
         self._output_index[self._declare(_Variable(name, float, "output"), description)] = index
         self._note_unit(name, unit)
 
+    def add_state(self, name: str, start: float, description: str, unit: str | None,
+                  derivative_unit: str | None):
+        """Register a continuous state (Model Exchange) and its derivative ``der(name)``."""
+        setattr(self, name, start)
+        self._declare(_Variable(name, float, "state"), description)
+        self._declare(_Variable(f"der({name})", float, "derivative", state=name),
+                      f"Time derivative of {name}")
+        self._state_names.append(name)
+        self._note_unit(name, unit)
+        self._note_unit(f"der({name})", derivative_unit)
+
+    def state_setter(self, name: str):
+        """The setter of state ``name``: the outputs follow the new value when next read."""
+        def set_state(value):
+            setattr(self, name, value)
+            self._outputs_stale = True
+        return set_state
+
+    def state_derivatives(self) -> list[float]:
+        """The derivatives of the states at the current time, inputs and states (NaN, with
+        an error logged, when they cannot be computed)."""
+        try:
+            self._ensure_outputs()
+            if self._core is None:
+                return [math.nan] * len(self._state_names)
+            return list(self.core_derivatives())
+        except Exception:  # never let an exception reach pythonfmu (see the module doc)
+            self.log_error(f"internal error computing the state derivatives at t = "
+                           f"{self.time:.9g} s:\n{traceback.format_exc()}")
+            return [math.nan] * len(self._state_names)
+
     def add_outputs(self, table: dict, depends_on: Sequence[str] | None = None):
         """Register ``{name: (unit, description)}`` as outputs with the same dependencies."""
         for name, (unit, description) in table.items():
@@ -325,6 +359,8 @@ class SlaveLogic:
             elif variable.causality == "output":
                 self._ensure_outputs()
                 values.append(self._output_values[self._output_index[vr]])
+            elif variable.causality == "derivative":
+                values.append(self.state_derivatives()[self._state_names.index(variable.state)])
             else:
                 values.append(kind(getattr(self, variable.name)))
         return values
@@ -401,6 +437,8 @@ class SlaveLogic:
             return f"{name} is an output: the FMU computes it"
         if variable.causality == "independent":
             return f"{name} is the independent variable: it advances with each step"
+        if variable.causality == "derivative":
+            return f"{name} is a state derivative: the FMU computes it"
         if self._phase is TERMINATED:
             return f"{name} cannot be set after {self.FMI}Terminate"
         if variable.causality != "parameter" or self._phase is not STEPPING:
