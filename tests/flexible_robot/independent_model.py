@@ -1,28 +1,16 @@
 """An independent evaluation of the arm's energy, straight from MODEL.md §1's kinematics.
 
-Nothing here comes from the project's core: the mode shape root is found with brentq,
-velocities of material points by complex-step differentiation of the positions, and the
-kinetic energy by Gauss-Legendre quadrature of ½ρ|ṗ|² along each link.
+Nothing here comes from the project's core: the mode shape and its root (found with brentq)
+are those of the conformance references' independent arm, the velocities of material
+points come from complex-step differentiation of the positions, and the kinetic energy
+from Gauss-Legendre quadrature of ½ρ|ṗ|² along each link.
 """
 
 import numpy as np
-from scipy.optimize import brentq
+
+from tests.conformance.independent.arm import beta_root, mode
 
 NODES = 48
-
-
-def beta_root():
-    return brentq(lambda b: np.cos(b) * np.cosh(b) + 1.0, 1.5, 2.5, xtol=1e-15)
-
-
-def mode(x, length, amplitude, beta):
-    lam = beta / length
-    k = (np.cos(beta) + np.cosh(beta)) / (np.sin(beta) + np.sinh(beta))
-    z = lam * x
-    phi = amplitude * (np.cosh(z) - np.cos(z) - k * (np.sinh(z) - np.sin(z)))
-    slope = amplitude * lam * (np.sinh(z) + np.sin(z) - k * (np.cosh(z) - np.cos(z)))
-    curvature = amplitude * lam**2 * (np.cosh(z) + np.cos(z) - k * (np.sinh(z) + np.sin(z)))
-    return phi, slope, curvature
 
 
 def _rotate(angle, u, v):

@@ -13,13 +13,13 @@ from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Intege
 from pythonfmu.default_experiment import DefaultExperiment
 from pythonfmu.enums import Fmi2Initial, Fmi2Status
 
-from .logic import SlaveLogic
-from .units import base_unit_attributes
+from .calls import CommonCalls
+from .units import declare_unit_and_range, insert_unit_definitions
 
 _KINDS = {float: Real, int: Integer, bool: Boolean}
 
 
-class Fmi2Adapter(Fmi2Slave):
+class Fmi2Adapter(CommonCalls, Fmi2Slave):
     """The pythonfmu side of an FMI 2.0 slave; an FMU's class is ``(Model, Fmi2Adapter)``."""
 
     FMI = "fmi2"
@@ -58,51 +58,19 @@ class Fmi2Adapter(Fmi2Slave):
     def get_integer(self, vrs):
         return self._get_safely(vrs, int)
 
-    def get_boolean(self, vrs):
-        return self._get_safely(vrs, bool)
-
-    def get_string(self, vrs):
-        return self._get_safely(vrs, str)
-
     def set_real(self, vrs, values):
         self._set_inputs_first(vrs, values)
 
     def set_integer(self, vrs, values):
         self._set_safely(vrs, values, int)
 
-    def set_boolean(self, vrs, values):
-        self._set_safely(vrs, values, bool)
-
-    def set_string(self, vrs, values):
-        self._set_safely(vrs, values, str)
-
     # ------------------------------------------------------------ life cycle
     def setup_experiment(self, start_time: float, stop_time=None, tolerance=None):
         self._setup(start_time)
 
-    def enter_initialization_mode(self):
-        self._enter_initialisation()
-
-    def exit_initialization_mode(self):
-        self._exit_initialisation()
-
     def do_step(self, current_time: float, step_size: float) -> bool:
         """True, or False for ``fmi2Discard`` (pythonfmu has no other status)."""
         return self._step(current_time, step_size) is None
-
-    def terminate(self):
-        self._terminate()
-
-    # ------------------------------------------------------------ FMU state
-    def _get_fmu_state(self):
-        return self._snapshot()
-
-    def _set_fmu_state(self, state):
-        self._restore(state)
-
-    # pythonfmu calls these two on the class
-    _fmu_state_to_bytes = staticmethod(SlaveLogic.encode_state)
-    _fmu_state_from_bytes = staticmethod(SlaveLogic.decode_state)
 
     # ------------------------------------------------------------ model description
     def to_xml(self, model_options=dict()) -> Element:
@@ -112,23 +80,15 @@ class Fmi2Adapter(Fmi2Slave):
         cosimulation = root.find("CoSimulation")
         cosimulation.set("canGetAndSetFMUstate", "true")
         cosimulation.set("canSerializeFMUstate", "true")
-        described = {name: (unit, low, high) for name, unit, low, high in self.described_variables()}
-        units = sorted({unit for unit, _, _ in described.values() if unit is not None})
-        if units:
-            definitions = Element("UnitDefinitions")
-            for unit in units:
-                SubElement(SubElement(definitions, "Unit", name=unit), "BaseUnit",
-                           base_unit_attributes(unit))
-            root.insert(list(root).index(cosimulation) + 1, definitions)
+        described = self.described_variables()
+        insert_unit_definitions(root, cosimulation,
+                                (unit for unit, _, _ in described.values() if unit is not None))
 
         index_of = {}
         for position, scalar in enumerate(root.find("ModelVariables"), start=1):
             name = scalar.get("name")
             index_of[name] = position
-            unit, low, high = described[name]
-            for attribute, value in (("unit", unit), ("min", low), ("max", high)):
-                if value is not None:
-                    scalar[0].set(attribute, value if attribute == "unit" else repr(value))
+            declare_unit_and_range(scalar[0], *described[name])
 
         structure = root.find("ModelStructure")
         outputs = structure.find("Outputs")

@@ -13,7 +13,7 @@ pythonfmu3's ``fmi3DoStep`` writes only the status and ``terminateSimulation``;
 
 from __future__ import annotations
 
-from xml.etree.ElementTree import Element, SubElement
+from xml.etree.ElementTree import Element
 
 from pythonfmu3 import Boolean, Fmi3Causality, Fmi3Status, Fmi3Variability
 from pythonfmu3 import Float64, Int32
@@ -23,15 +23,16 @@ from pythonfmu3.enums import Fmi3Initial
 from pythonfmu3.fmi3slave import Fmi3SlaveBase, Fmi3StepResult
 from pythonfmu3.modelexchange import ModelExchange
 
-from .logic import SlaveLogic, _Variable
-from .units import base_unit_attributes
+from .calls import CommonCalls
+from .logic import _Variable
+from .units import declare_unit_and_range, insert_unit_definitions
 
 _KINDS = {float: Float64, int: Int32, bool: Boolean}
 _OK = Fmi3StepResult(status=Fmi3Status.ok)
 _DISCARD = Fmi3StepResult(status=Fmi3Status.discard)
 
 
-class _Fmi3Wrapper(Fmi3SlaveBase):
+class _Fmi3Wrapper(CommonCalls, Fmi3SlaveBase):
     """What the co-simulation and the Model Exchange wrappers share."""
 
     FMI = "fmi3"
@@ -85,12 +86,6 @@ class _Fmi3Wrapper(Fmi3SlaveBase):
     def get_int32(self, vrs):
         return self._get_safely(vrs, int)
 
-    def get_boolean(self, vrs):
-        return self._get_safely(vrs, bool)
-
-    def get_string(self, vrs):
-        return self._get_safely(vrs, str)
-
     def get_int64(self, vrs):
         return self._refused(vrs, "Int64")
 
@@ -103,12 +98,6 @@ class _Fmi3Wrapper(Fmi3SlaveBase):
     def set_int32(self, vrs, values):
         self._set_safely(vrs, values, int)
 
-    def set_boolean(self, vrs, values):
-        self._set_safely(vrs, values, bool)
-
-    def set_string(self, vrs, values):
-        self._set_safely(vrs, values, str)
-
     def set_int64(self, vrs, values):
         self._refused(vrs, "Int64", values)
 
@@ -118,26 +107,6 @@ class _Fmi3Wrapper(Fmi3SlaveBase):
     # ------------------------------------------------------------ life cycle
     def setup_experiment(self, start_time: float):
         self._setup(start_time)
-
-    def enter_initialization_mode(self):
-        self._enter_initialisation()
-
-    def exit_initialization_mode(self):
-        self._exit_initialisation()
-
-    def terminate(self):
-        self._terminate()
-
-    # ------------------------------------------------------------ FMU state
-    def _get_fmu_state(self):
-        return self._snapshot()
-
-    def _set_fmu_state(self, state):
-        self._restore(state)
-
-    # pythonfmu3 calls these two on the class
-    _fmu_state_to_bytes = staticmethod(SlaveLogic.encode_state)
-    _fmu_state_from_bytes = staticmethod(SlaveLogic.decode_state)
 
     # ------------------------------------------------------------ model description
     def to_xml(self, model_options=dict()) -> Element:
@@ -151,19 +120,11 @@ class _Fmi3Wrapper(Fmi3SlaveBase):
             cosimulation.set("canSerializeFMUState", "true")
         else:  # Model Exchange: no FMU state (the integrator's states are variables)
             cosimulation = root.find("ModelExchange")
-        described = {name: (unit, low, high) for name, unit, low, high in self.described_variables()}
-        units = sorted({unit for unit, _, _ in described.values() if unit is not None})
-        if units:
-            definitions = Element("UnitDefinitions")
-            for unit in units:
-                SubElement(SubElement(definitions, "Unit", name=unit), "BaseUnit",
-                           base_unit_attributes(unit))
-            root.insert(list(root).index(cosimulation) + 1, definitions)
+        described = self.described_variables()
+        insert_unit_definitions(root, cosimulation,
+                                (unit for unit, _, _ in described.values() if unit is not None))
         for variable in root.find("ModelVariables"):
-            unit, low, high = described[variable.get("name")]
-            for attribute, value in (("unit", unit), ("min", low), ("max", high)):
-                if value is not None:
-                    variable.set(attribute, value if attribute == "unit" else repr(value))
+            declare_unit_and_range(variable, *described[variable.get("name")])
         dependencies = self.output_dependencies()
         name_of = {vr: variable.name for vr, variable in self.vars.items()}
         for unknown in root.find("ModelStructure"):

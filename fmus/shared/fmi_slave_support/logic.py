@@ -454,11 +454,11 @@ class SlaveLogic:
         return None
 
     # ------------------------------------------------------------ model description
-    def described_variables(self):
-        """``(name, unit, minimum, maximum)`` of every variable, for the wrappers' descriptions."""
-        for variable in self._variables.values():
-            yield (variable.name, self._units.get(variable.name),
-                   *self._bounds.get(variable.name, (None, None)))
+    def described_variables(self) -> dict:
+        """``{name: (unit, minimum, maximum)}`` of every variable, for the descriptions."""
+        return {variable.name: (self._units.get(variable.name),
+                                *self._bounds.get(variable.name, (None, None)))
+                for variable in self._variables.values()}
 
     def output_dependencies(self):
         """``{output: value references of the inputs it depends on}`` (None: all inputs)."""

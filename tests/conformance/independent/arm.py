@@ -41,7 +41,8 @@ class Arm:
     zeta_s: float = 0.0
 
 
-def _mode(x, length, amplitude, beta):
+def mode(x, length, amplitude, beta):
+    """φ, φ′ and φ″ of eq. (8) at x (arrays welcome)."""
     lam = beta / length
     k = (np.cos(beta) + np.cosh(beta)) / (np.sin(beta) + np.sinh(beta))
     z = lam * x
@@ -67,10 +68,10 @@ class ArmModel:
         self.x2 = 0.5 * arm.L2 * (nodes + 1.0)
         self.w1 = 0.5 * arm.L1 * weights * arm.rho1
         self.w2 = 0.5 * arm.L2 * weights * arm.rho2
-        self.phi1, _, curv1 = _mode(self.x1, arm.L1, arm.A, beta)
-        self.phi2, _, curv2 = _mode(self.x2, arm.L2, arm.A, beta)
-        self.tip1, self.slope1, _ = _mode(arm.L1, arm.L1, arm.A, beta)
-        self.tip2, _, _ = _mode(arm.L2, arm.L2, arm.A, beta)
+        self.phi1, _, curv1 = mode(self.x1, arm.L1, arm.A, beta)
+        self.phi2, _, curv2 = mode(self.x2, arm.L2, arm.A, beta)
+        self.tip1, self.slope1, _ = mode(arm.L1, arm.L1, arm.A, beta)
+        self.tip2, _, _ = mode(arm.L2, arm.L2, arm.A, beta)
         self.k = np.array([arm.EI1 * (0.5 * arm.L1 * weights) @ curv1**2,
                            arm.EI2 * (0.5 * arm.L2 * weights) @ curv2**2])
         modal_mass = np.array([self.w1 @ self.phi1**2, self.w2 @ self.phi2**2])
