@@ -139,7 +139,7 @@ another scenario, set its parameters (`scenarios/<id>.ssv`) as start values befo
 initialisation: with libcosim `execution.integer_initial_value(...)` and friends, with ecos
 `simulation.set_integer("estimator::mode", 2)` etc. before `simulation.init(0.0)`.
 
-## 3. Hosts that are not Python programs (OMSimulator, fmuCheck, Simulink, Dymola, the libcosim or ecos command lines)
+## 3. Hosts that are not Python programs (OMSimulator, fmuCheck, Simulink, Dymola, the libcosim or ecos command lines, your own C or C++ importer)
 
 The FMU's binary starts an embedded interpreter: it must find libpython, the standard
 library and the packages. On the machine that exported this folder:
@@ -153,6 +153,24 @@ export PYTHONPATH={env['PYTHONPATH']}
 Use your own interpreter's paths elsewhere: `LD_PRELOAD` is its shared library
 (`python3 -c "import sysconfig; print(sysconfig.get_config_var('LIBDIR'))"`), `PYTHONHOME`
 its `sys.base_prefix`, `PYTHONPATH` the site-packages holding the packages of section 1.
+
+After freeing every instance, and before the process exits, call each loaded binary's
+exported `void finalizePythonInterpreter(void)` in the reverse order of loading
+(pythonfmu's interpreter teardown otherwise reads freed memory at exit and may abort the
+process with `free(): corrupted ...` or `corrupted double-linked list`).
+
+The project's test suite does exactly this with a small C importer (`tests/hosts/fmi2_host.c`
+in the project): under `env -i` with only these three variables it runs each FMU alone
+(equal to fmpy to 1e-12) and the four FMUs in a closed loop wired as the SSD wires them
+(Jacobi, 1 ms, bit-identical to the project's own master).
+
+Troubleshooting (each one a test of that suite):
+
+| what you see | what is missing |
+|---|---|
+| `undefined symbol: _Py...` when the binary is loaded | `LD_PRELOAD` of libpython (the binaries do not link it) |
+| `Fatal py exception encountered: [ctor] findClass` with `No module named 'skfuzzy'` (or numpy, scipy), and `fmi2Instantiate` returns NULL | `PYTHONPATH` to the packages of section 1 |
+| `No module named 'encodings'` and the process stops | a wrong `PYTHONHOME` (unset works where the interpreter finds its prefix beside its library, as on the exporting machine) |
 
 ## 4. What to expect from these FMUs
 

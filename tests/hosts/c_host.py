@@ -1,0 +1,102 @@
+"""Build the C importer (``fmi2_host.c``) and the configuration it reads.
+
+The configuration comes from the SSD (components in its order, connections) and each FMU's
+model description (GUID, value references of the inputs and Real outputs, parameter types);
+nothing is hard-coded in the C program.  It runs under exactly the environment the export
+README tells users to set: ``LD_PRELOAD``, ``PYTHONHOME``, ``PYTHONPATH`` and nothing else.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+import shutil
+import subprocess
+
+import fmpy
+
+from flexible_robot_cosim.orchestrator.master.scenario import component_parameters, list_scenarios
+from flexible_robot_cosim.orchestrator.packaging.export import python_environment
+from flexible_robot_cosim.orchestrator.ssp_io.package import extract_ssp
+from flexible_robot_cosim.orchestrator.ssp_io.system_structure import read_ssd
+
+SOURCE = Path(__file__).parent / "fmi2_host.c"
+_TYPES = {"Real": "real", "Integer": "integer", "Boolean": "boolean"}
+
+
+def compile_host(folder: Path) -> Path:
+    """``gcc`` the host into ``folder``; the executable's path."""
+    executable = folder / "fmi2_host"
+    subprocess.run([shutil.which("gcc") or "cc", "-O2", "-Wall", "-Werror", "-o", str(executable),
+                    str(SOURCE), "-ldl"], check=True, capture_output=True, text=True)
+    return executable
+
+
+class Loaded:
+    """An extracted FMU and what the host needs of its model description."""
+
+    def __init__(self, fmu: Path, instance: str):
+        self.instance = instance
+        self.description = fmpy.read_model_description(str(fmu))
+        self.folder = Path(fmpy.extract(str(fmu)))
+        self.variables = {v.name: v for v in self.description.modelVariables}
+        self.inputs = [v.name for v in self.description.modelVariables if v.causality == "input"]
+        self.outputs = [v.name for v in self.description.modelVariables
+                        if v.causality == "output" and v.type == "Real"]
+
+    def declaration(self) -> str:
+        identifier = self.description.coSimulation.modelIdentifier
+        binary = self.folder / "binaries" / "linux64" / f"{identifier}.so"
+        return (f"fmu {binary} {self.instance} {self.description.guid} "
+                f"{(self.folder / 'resources').as_uri()}")
+
+    def parameter_lines(self, index: int, values: dict) -> list[str]:
+        lines = []
+        for name, value in values.items():
+            variable = self.variables[name]
+            number = float(value) if variable.type == "Real" else int(value)
+            lines.append(f"{_TYPES[variable.type]} {index} {variable.valueReference} {number!r}")
+        return lines
+
+    def variable_lines(self, index: int) -> list[str]:
+        return ([f"input {index} {self.variables[n].valueReference}" for n in self.inputs]
+                + [f"output {index} {self.variables[n].valueReference}" for n in self.outputs])
+
+
+def system_config(package: Path, scenario_id: str, folder: Path, stop_time: float,
+                  step: float = 1e-3) -> tuple[Path, list[str]]:
+    """The configuration of ``package``'s closed loop with ``scenario_id``'s parameters, and
+    the names ``instance.output`` of the host's output columns."""
+    structure = read_ssd(extract_ssp(package, folder / "ssp"))
+    scenario = next(s for s in list_scenarios(package) if s.id == scenario_id)
+    parameters = component_parameters(structure, scenario, {})
+    loaded = [Loaded(folder / "ssp" / c.source, name) for name, c in structure.components.items()]
+    position = {fmu.instance: i for i, fmu in enumerate(loaded)}
+    lines = [fmu.declaration() for fmu in loaded]
+    for i, fmu in enumerate(loaded):
+        lines += fmu.parameter_lines(i, parameters.get(fmu.instance, {})) + fmu.variable_lines(i)
+    for c in structure.connections:
+        to, source = position[c.end_component], position[c.start_component]
+        lines.append(f"connect {to} {loaded[to].inputs.index(c.end_connector)} {source} "
+                     f"{loaded[source].outputs.index(c.start_connector)}")
+    lines.append(f"run 0.0 {step!r} {round(stop_time / step)}")
+    config = folder / "system.cfg"
+    config.write_text("\n".join(lines) + "\n", encoding="utf-8")
+    return config, [f"{fmu.instance}.{name}" for fmu in loaded for name in fmu.outputs]
+
+
+def single_config(fmu: Path, folder: Path, start_values: dict, inputs: dict,
+                  steps: int, step: float = 1e-3) -> tuple[Path, list[str]]:
+    """One FMU alone, its inputs held at ``inputs``."""
+    loaded = Loaded(fmu, "alone")
+    lines = [loaded.declaration(), *loaded.parameter_lines(0, {**start_values, **inputs}),
+             *loaded.variable_lines(0), f"run 0.0 {step!r} {steps}"]
+    config = folder / "alone.cfg"
+    config.write_text("\n".join(lines) + "\n", encoding="utf-8")
+    return config, loaded.outputs
+
+
+def run_host(executable: Path, config: Path, environment: dict | None = None):
+    """Run the host under ``env -i`` plus ``environment`` (default: the export README's)."""
+    env = python_environment() if environment is None else environment
+    return subprocess.run(["env", "-i", *(f"{k}={v}" for k, v in env.items()), str(executable),
+                           str(config)], capture_output=True, text=True, timeout=600)

@@ -1,0 +1,190 @@
+/* A small FMI 2.0 co-simulation importer that is not a Python program.
+ *
+ * It declares the few FMI 2.0 types it needs itself, loads each FMU's binary with dlopen and
+ * drives the FMUs the way the project's master does in Jacobi mode: instantiate, set up,
+ * set parameters, enter initialisation, exchange outputs to inputs until nothing changes,
+ * exit initialisation, then at t_k = t0 + k h: read every output, record, set every input
+ * from its source, step every FMU.  Everything it knows comes from a configuration file the
+ * test writes from the model descriptions and the SSD:
+ *
+ *   fmu <binary> <instance> <guid> <resource-uri>
+ *   real|integer|boolean <fmu> <vr> <value>       a parameter, set before initialisation
+ *   input <fmu> <vr>                              the FMU's inputs, in order
+ *   output <fmu> <vr>                             the FMU's Real outputs, in order
+ *   connect <to-fmu> <input-index> <from-fmu> <output-index>
+ *   run <t0> <h> <steps>
+ *
+ * It prints one line per communication point: k, then every FMU's outputs (%.17g).  After
+ * freeing every instance it calls each binary's finalizePythonInterpreter() in reverse load
+ * order (pythonfmu's exit-time defect).  Exit codes: 0 done, 1 a failed call, 2 bad usage.
+ */
+#include <dlfcn.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+typedef void *fmi2Component;
+typedef void *fmi2ComponentEnvironment;
+typedef const char *fmi2String;
+typedef int fmi2Boolean;
+typedef double fmi2Real;
+typedef int fmi2Integer;
+typedef unsigned int fmi2ValueReference;
+typedef int fmi2Status; /* 0 OK, 1 Warning, 2 Discard, 3 Error, 4 Fatal */
+
+typedef struct {
+    void (*logger)(fmi2ComponentEnvironment, fmi2String, fmi2Status, fmi2String, fmi2String, ...);
+    void *(*allocateMemory)(size_t, size_t);
+    void (*freeMemory)(void *);
+    void (*stepFinished)(fmi2ComponentEnvironment, fmi2Status);
+    fmi2ComponentEnvironment componentEnvironment;
+} fmi2CallbackFunctions;
+
+typedef fmi2Component (*Instantiate)(fmi2String, int, fmi2String, fmi2String,
+                                     const fmi2CallbackFunctions *, fmi2Boolean, fmi2Boolean);
+typedef fmi2Status (*SetupExperiment)(fmi2Component, fmi2Boolean, fmi2Real, fmi2Real,
+                                      fmi2Boolean, fmi2Real);
+typedef fmi2Status (*Call)(fmi2Component);
+typedef fmi2Status (*SetReal)(fmi2Component, const fmi2ValueReference *, size_t,
+                              const fmi2Real *);
+typedef fmi2Status (*GetReal)(fmi2Component, const fmi2ValueReference *, size_t, fmi2Real *);
+typedef fmi2Status (*SetInteger)(fmi2Component, const fmi2ValueReference *, size_t,
+                                 const fmi2Integer *);
+typedef fmi2Status (*DoStep)(fmi2Component, fmi2Real, fmi2Real, fmi2Boolean);
+typedef void (*FreeInstance)(fmi2Component);
+typedef void (*Finalize)(void);
+
+#define MAX_FMUS 8
+#define MAX_VARS 64
+
+typedef struct {
+    void *library;
+    fmi2Component component;
+    char binary[1024], instance[128], guid[128], resources[1024];
+    SetReal set_real; GetReal get_real; SetInteger set_integer, set_boolean; DoStep do_step;
+    Call enter, exit_, terminate; FreeInstance free_instance; SetupExperiment setup;
+    fmi2ValueReference in_vr[MAX_VARS], out_vr[MAX_VARS];
+    fmi2Real in[MAX_VARS], out[MAX_VARS];
+    int n_in, n_out;
+    int feed_src[MAX_VARS], feed_index[MAX_VARS]; /* per input: source FMU and output index */
+} Fmu;
+
+static Fmu fmus[MAX_FMUS];
+static int n_fmus;
+
+static void logger(fmi2ComponentEnvironment env, fmi2String instance, fmi2Status status,
+                   fmi2String category, fmi2String message, ...) {
+    if (status >= 1) fprintf(stderr, "[%s] %s\n", instance, message);
+}
+
+static void *symbol(Fmu *f, const char *name) {
+    void *s = dlsym(f->library, name);
+    if (!s) { fprintf(stderr, "%s: no symbol %s\n", f->binary, name); exit(1); }
+    return s;
+}
+
+static void check(fmi2Status status, const char *call, const Fmu *f) {
+    if (status > 1) { fprintf(stderr, "%s of %s returned %d\n", call, f->instance, status); exit(1); }
+}
+
+int main(int argc, char **argv) {
+    if (argc != 2) { fprintf(stderr, "usage: %s CONFIG\n", argv[0]); return 2; }
+    FILE *config = fopen(argv[1], "r");
+    if (!config) { perror(argv[1]); return 2; }
+    static fmi2CallbackFunctions callbacks = {logger, calloc, free, NULL, NULL};
+    char kind[32];
+    double t0 = 0.0, h = 1e-3;
+    long steps = 0;
+    for (int i = 0; i < MAX_FMUS; i++)
+        for (int j = 0; j < MAX_VARS; j++) fmus[i].feed_src[j] = -1;
+    /* pass 1: load and instantiate as the FMUs are declared, set up, then parameters */
+    while (fscanf(config, "%31s", kind) == 1) {
+        if (!strcmp(kind, "fmu")) {
+            Fmu *f = &fmus[n_fmus++];
+            if (fscanf(config, "%1023s %127s %127s %1023s", f->binary, f->instance, f->guid,
+                       f->resources) != 4) return 2;
+            f->library = dlopen(f->binary, RTLD_NOW | RTLD_LOCAL);
+            if (!f->library) { fprintf(stderr, "dlopen: %s\n", dlerror()); return 1; }
+            f->set_real = (SetReal)symbol(f, "fmi2SetReal");
+            f->get_real = (GetReal)symbol(f, "fmi2GetReal");
+            f->set_integer = (SetInteger)symbol(f, "fmi2SetInteger");
+            f->set_boolean = (SetInteger)symbol(f, "fmi2SetBoolean");
+            f->do_step = (DoStep)symbol(f, "fmi2DoStep");
+            f->enter = (Call)symbol(f, "fmi2EnterInitializationMode");
+            f->exit_ = (Call)symbol(f, "fmi2ExitInitializationMode");
+            f->terminate = (Call)symbol(f, "fmi2Terminate");
+            f->free_instance = (FreeInstance)symbol(f, "fmi2FreeInstance");
+            f->setup = (SetupExperiment)symbol(f, "fmi2SetupExperiment");
+            Instantiate instantiate = (Instantiate)symbol(f, "fmi2Instantiate");
+            f->component = instantiate(f->instance, 1, f->guid, f->resources, &callbacks, 0, 1);
+            if (!f->component) { fprintf(stderr, "fmi2Instantiate of %s failed\n", f->instance); return 1; }
+        } else if (!strcmp(kind, "real") || !strcmp(kind, "integer") || !strcmp(kind, "boolean")) {
+            int i; fmi2ValueReference vr; double value;
+            if (fscanf(config, "%d %u %lf", &i, &vr, &value) != 3) return 2;
+            Fmu *f = &fmus[i];
+            if (kind[0] == 'r') check(f->set_real(f->component, &vr, 1, &value), "fmi2SetReal", f);
+            else {
+                fmi2Integer v = (fmi2Integer)value;
+                check((kind[0] == 'i' ? f->set_integer : f->set_boolean)(f->component, &vr, 1, &v),
+                      "fmi2SetInteger/Boolean", f);
+            }
+        } else if (!strcmp(kind, "input") || !strcmp(kind, "output")) {
+            int i; fmi2ValueReference vr;
+            if (fscanf(config, "%d %u", &i, &vr) != 2) return 2;
+            if (kind[0] == 'i') fmus[i].in_vr[fmus[i].n_in++] = vr;
+            else fmus[i].out_vr[fmus[i].n_out++] = vr;
+        } else if (!strcmp(kind, "connect")) {
+            int to, input, from, output;
+            if (fscanf(config, "%d %d %d %d", &to, &input, &from, &output) != 4) return 2;
+            fmus[to].feed_src[input] = from;
+            fmus[to].feed_index[input] = output;
+        } else if (!strcmp(kind, "run")) {
+            if (fscanf(config, "%lf %lf %ld", &t0, &h, &steps) != 3) return 2;
+        } else { fprintf(stderr, "unknown line %s\n", kind); return 2; }
+    }
+    fclose(config);
+    for (int i = 0; i < n_fmus; i++)
+        check(fmus[i].setup(fmus[i].component, 0, 0.0, t0, 1, t0 + steps * h), "fmi2SetupExperiment", &fmus[i]);
+    /* (the parameters above were set after instantiation, before set-up: both are allowed) */
+    for (int i = 0; i < n_fmus; i++) check(fmus[i].enter(fmus[i].component), "fmi2EnterInitializationMode", &fmus[i]);
+    for (int pass = 0, changed = 1; changed && pass <= n_fmus + 1; pass++) {
+        changed = 0;
+        for (int i = 0; i < n_fmus; i++)
+            check(fmus[i].get_real(fmus[i].component, fmus[i].out_vr, fmus[i].n_out, fmus[i].out), "fmi2GetReal", &fmus[i]);
+        for (int i = 0; i < n_fmus; i++) {
+            Fmu *f = &fmus[i];
+            int any = 0;
+            for (int j = 0; j < f->n_in; j++)
+                if (f->feed_src[j] >= 0) {
+                    fmi2Real v = fmus[f->feed_src[j]].out[f->feed_index[j]];
+                    if (v != f->in[j]) { f->in[j] = v; changed = 1; }
+                    any = 1;
+                }
+            if (any) check(f->set_real(f->component, f->in_vr, f->n_in, f->in), "fmi2SetReal", f);
+        }
+    }
+    for (int i = 0; i < n_fmus; i++) check(fmus[i].exit_(fmus[i].component), "fmi2ExitInitializationMode", &fmus[i]);
+    for (long k = 0; k <= steps; k++) {
+        double t = t0 + k * h;
+        printf("%ld", k);
+        for (int i = 0; i < n_fmus; i++) {
+            check(fmus[i].get_real(fmus[i].component, fmus[i].out_vr, fmus[i].n_out, fmus[i].out), "fmi2GetReal", &fmus[i]);
+            for (int j = 0; j < fmus[i].n_out; j++) printf(",%.17g", fmus[i].out[j]);
+        }
+        printf("\n");
+        for (int i = 0; i < n_fmus; i++) {
+            Fmu *f = &fmus[i];
+            int any = 0;
+            for (int j = 0; j < f->n_in; j++)
+                if (f->feed_src[j] >= 0) { f->in[j] = fmus[f->feed_src[j]].out[f->feed_index[j]]; any = 1; }
+            if (any) check(f->set_real(f->component, f->in_vr, f->n_in, f->in), "fmi2SetReal", f);
+        }
+        if (k == steps) break;
+        for (int i = 0; i < n_fmus; i++) check(fmus[i].do_step(fmus[i].component, t, h, 1), "fmi2DoStep", &fmus[i]);
+    }
+    fflush(stdout);
+    for (int i = 0; i < n_fmus; i++) { fmus[i].terminate(fmus[i].component); fmus[i].free_instance(fmus[i].component); }
+    for (int i = n_fmus - 1; i >= 0; i--) ((Finalize)symbol(&fmus[i], "finalizePythonInterpreter"))();
+    return 0;
+}
