@@ -1,4 +1,4 @@
-"""Build the C importer (``fmi2_host.c``) and the configuration it reads.
+"""Build the C importer (``fmi_host.c``, FMI 2.0 or 3.0) and the configuration it reads.
 
 The configuration comes from the SSD (components in its order, connections) and each FMU's
 model description (GUID, value references of the inputs and Real outputs, parameter types);
@@ -19,15 +19,17 @@ from flexible_robot_cosim.orchestrator.packaging.export import python_environmen
 from flexible_robot_cosim.orchestrator.ssp_io.package import extract_ssp
 from flexible_robot_cosim.orchestrator.ssp_io.system_structure import read_ssd
 
-SOURCE = Path(__file__).parent / "fmi2_host.c"
-_TYPES = {"Real": "real", "Integer": "integer", "Boolean": "boolean"}
+SOURCE = Path(__file__).parent / "fmi_host.c"
+_TYPES = {"Real": "real", "Float64": "real", "Integer": "integer", "Int32": "integer",
+          "Boolean": "boolean"}
 
 
-def compile_host(folder: Path) -> Path:
-    """``gcc`` the host into ``folder``; the executable's path."""
-    executable = folder / "fmi2_host"
-    subprocess.run([shutil.which("gcc") or "cc", "-O2", "-Wall", "-Werror", "-o", str(executable),
-                    str(SOURCE), "-ldl"], check=True, capture_output=True, text=True)
+def compile_host(folder: Path, fmi_version: int = 2) -> Path:
+    """``gcc`` the host for ``fmi_version`` into ``folder``; the executable's path."""
+    executable = folder / f"fmi{fmi_version}_host"
+    subprocess.run([shutil.which("gcc") or "cc", "-O2", "-Wall", "-Werror",
+                    f"-DFMI_VERSION={fmi_version}", "-o", str(executable), str(SOURCE), "-ldl"],
+                   check=True, capture_output=True, text=True)
     return executable
 
 
@@ -41,10 +43,14 @@ class Loaded:
         self.variables = {v.name: v for v in self.description.modelVariables}
         self.inputs = [v.name for v in self.description.modelVariables if v.causality == "input"]
         self.outputs = [v.name for v in self.description.modelVariables
-                        if v.causality == "output" and v.type == "Real"]
+                        if v.causality == "output" and v.type in ("Real", "Float64")]
 
     def declaration(self) -> str:
         identifier = self.description.coSimulation.modelIdentifier
+        if self.description.fmiVersion.startswith("3"):  # a platform tuple, a resource path
+            binary = self.folder / "binaries" / "x86_64-linux" / f"{identifier}.so"
+            return (f"fmu {binary} {self.instance} {self.description.instantiationToken} "
+                    f"{self.folder / 'resources'}/")
         binary = self.folder / "binaries" / "linux64" / f"{identifier}.so"
         return (f"fmu {binary} {self.instance} {self.description.guid} "
                 f"{(self.folder / 'resources').as_uri()}")
@@ -53,7 +59,7 @@ class Loaded:
         lines = []
         for name, value in values.items():
             variable = self.variables[name]
-            number = float(value) if variable.type == "Real" else int(value)
+            number = float(value) if _TYPES[variable.type] == "real" else int(value)
             lines.append(f"{_TYPES[variable.type]} {index} {variable.valueReference} {number!r}")
         return lines
 

@@ -24,19 +24,28 @@ START = {"FuzzyController": {"fls": True, "lqg": True}}
 
 
 @pytest.fixture(scope="module")
-def host(tmp_path_factory):
-    return compile_host(tmp_path_factory.mktemp("host"))
+def hosts(tmp_path_factory):
+    """The host compiled for FMI 2.0 and for FMI 3.0, by version."""
+    folder = tmp_path_factory.mktemp("host")
+    return {version: compile_host(folder, version) for version in (2, 3)}
+
+
+@pytest.fixture
+def host(hosts):
+    return hosts[2]
 
 
 def _table(stdout):
     return np.array([[float(v) for v in line.split(",")] for line in stdout.splitlines()])
 
 
+@pytest.mark.parametrize("version", [2, 3], ids=["fmi2", "fmi3"])
 @pytest.mark.parametrize("model", sorted(HELD))
-def test_each_fmu_alone_in_the_c_host_equals_fmpy(host, built_fmus, tmp_path, model):
-    fmu = built_fmus[model]
+def test_each_fmu_alone_in_the_c_host_equals_fmpy(hosts, fmus_by_version, tmp_path, model,
+                                                  version):
+    fmu = fmus_by_version[version][model]
     config, outputs = single_config(fmu, tmp_path, START.get(model, {}), HELD[model], 500)
-    result = run_host(host, config)
+    result = run_host(hosts[version], config)
     assert result.returncode == 0, result.stderr
     ours = _table(result.stdout)
     reference = fmpy.simulate_fmu(str(fmu), stop_time=0.5, step_size=1e-3, output_interval=1e-3,
@@ -46,12 +55,15 @@ def test_each_fmu_alone_in_the_c_host_equals_fmpy(host, built_fmus, tmp_path, mo
     np.testing.assert_allclose(ours[:, 1:], expected, rtol=1e-12, atol=1e-14)
 
 
-def test_the_closed_loop_in_the_c_host_is_bit_identical_to_our_jacobi_master(host, ssp_package,
-                                                                             tmp_path):
+@pytest.mark.parametrize("version", [2, 3], ids=["fmi2", "fmi3"])
+def test_the_closed_loop_in_the_c_host_is_bit_identical_to_our_jacobi_master(
+        hosts, ssp_package, ssp_package3, tmp_path, version):
     """The four FMUs, the SSD's connections and the baseline's parameters, Jacobi, 1 ms, 2 s:
-    every output of every FMU equal to `cosim run baseline --algorithm jacobi --stop-time 2`."""
+    every output of every FMU equal to `cosim run baseline --algorithm jacobi --stop-time 2`
+    (FMI 3.0: the same with `--fmi-version 3`)."""
+    ssp_package = {2: ssp_package, 3: ssp_package3}[version]
     config, columns = system_config(ssp_package, "baseline", tmp_path, 2.0)
-    result = run_host(host, config)
+    result = run_host(hosts[version], config)
     assert result.returncode == 0, result.stderr
     ours = _table(result.stdout)
     assert ours.shape == (2001, 1 + len(columns))

@@ -1,6 +1,7 @@
-/* A small FMI 2.0 co-simulation importer that is not a Python program.
+/* A small FMI co-simulation importer that is not a Python program: FMI 2.0, or FMI 3.0 when
+ * compiled with -DFMI_VERSION=3.
  *
- * It declares the few FMI 2.0 types it needs itself, loads each FMU's binary with dlopen and
+ * It declares the few FMI types it needs itself, loads each FMU's binary with dlopen and
  * drives the FMUs the way the project's master does in Jacobi mode: instantiate, set up,
  * set parameters, enter initialisation, exchange outputs to inputs until nothing changes,
  * exit initialisation, then at t_k = t0 + k h: read every output, record, set every input
@@ -24,6 +25,10 @@
 #include <stdlib.h>
 #include <string.h>
 
+#ifndef FMI_VERSION
+#define FMI_VERSION 2
+#endif
+
 typedef void *fmi2Component;
 typedef void *fmi2ComponentEnvironment;
 typedef const char *fmi2String;
@@ -41,19 +46,36 @@ typedef struct {
     fmi2ComponentEnvironment componentEnvironment;
 } fmi2CallbackFunctions;
 
+typedef fmi2Status (*Call)(fmi2Component);
+typedef void (*FreeInstance)(fmi2Component);
+typedef void (*Finalize)(void);
+#if FMI_VERSION == 2
+#define F(name) "fmi2" name
 typedef fmi2Component (*Instantiate)(fmi2String, int, fmi2String, fmi2String,
                                      const fmi2CallbackFunctions *, fmi2Boolean, fmi2Boolean);
 typedef fmi2Status (*SetupExperiment)(fmi2Component, fmi2Boolean, fmi2Real, fmi2Real,
                                       fmi2Boolean, fmi2Real);
-typedef fmi2Status (*Call)(fmi2Component);
 typedef fmi2Status (*SetReal)(fmi2Component, const fmi2ValueReference *, size_t,
                               const fmi2Real *);
 typedef fmi2Status (*GetReal)(fmi2Component, const fmi2ValueReference *, size_t, fmi2Real *);
 typedef fmi2Status (*SetInteger)(fmi2Component, const fmi2ValueReference *, size_t,
                                  const fmi2Integer *);
 typedef fmi2Status (*DoStep)(fmi2Component, fmi2Real, fmi2Real, fmi2Boolean);
-typedef void (*FreeInstance)(fmi2Component);
-typedef void (*Finalize)(void);
+#else
+#include <stdbool.h>
+#define F(name) "fmi3" name
+typedef void (*LogMessage)(void *, int, const char *, const char *);
+typedef fmi2Component (*Instantiate)(const char *, const char *, const char *, bool, bool, bool,
+                                     bool, const unsigned int *, size_t, void *, LogMessage,
+                                     void *);
+typedef fmi2Status (*EnterInitialization)(fmi2Component, bool, double, double, bool, double);
+typedef fmi2Status (*SetReal)(fmi2Component, const unsigned int *, size_t, const double *, size_t);
+typedef fmi2Status (*GetReal)(fmi2Component, const unsigned int *, size_t, double *, size_t);
+typedef fmi2Status (*SetInt32)(fmi2Component, const unsigned int *, size_t, const int *, size_t);
+typedef fmi2Status (*SetBool)(fmi2Component, const unsigned int *, size_t, const bool *, size_t);
+typedef fmi2Status (*DoStep)(fmi2Component, double, double, bool, bool *, bool *, bool *,
+                             double *);
+#endif
 
 #define MAX_FMUS 8
 #define MAX_VARS 64
@@ -62,8 +84,13 @@ typedef struct {
     void *library;
     fmi2Component component;
     char binary[1024], instance[128], guid[128], resources[1024];
-    SetReal set_real; GetReal get_real; SetInteger set_integer, set_boolean; DoStep do_step;
-    Call enter, exit_, terminate; FreeInstance free_instance; SetupExperiment setup;
+    SetReal set_real; GetReal get_real; DoStep do_step;
+    Call exit_, terminate; FreeInstance free_instance;
+#if FMI_VERSION == 2
+    SetInteger set_integer, set_boolean; Call enter; SetupExperiment setup;
+#else
+    SetInt32 set_integer; SetBool set_boolean; EnterInitialization enter;
+#endif
     fmi2ValueReference in_vr[MAX_VARS], out_vr[MAX_VARS];
     fmi2Real in[MAX_VARS], out[MAX_VARS];
     int n_in, n_out;
@@ -73,10 +100,30 @@ typedef struct {
 static Fmu fmus[MAX_FMUS];
 static int n_fmus;
 
+#if FMI_VERSION == 2
 static void logger(fmi2ComponentEnvironment env, fmi2String instance, fmi2Status status,
                    fmi2String category, fmi2String message, ...) {
     if (status >= 1) fprintf(stderr, "[%s] %s\n", instance, message);
 }
+#else
+static void log_message(void *env, int status, const char *category, const char *message) {
+    if (status >= 1) fprintf(stderr, "%s\n", message);
+}
+#endif
+
+/* The version's calls, so that the loop below is written once. */
+#if FMI_VERSION == 2
+#define SET_REAL(f, vr, n, v) (f)->set_real((f)->component, vr, n, v)
+#define GET_REAL(f, vr, n, v) (f)->get_real((f)->component, vr, n, v)
+#define DO_STEP(f, t, h) (f)->do_step((f)->component, t, h, 1)
+#else
+#define SET_REAL(f, vr, n, v) (f)->set_real((f)->component, vr, n, v, n)
+#define GET_REAL(f, vr, n, v) (f)->get_real((f)->component, vr, n, v, n)
+static bool returned[3];
+static double last_time;
+#define DO_STEP(f, t, h) (f)->do_step((f)->component, t, h, true, &returned[0], &returned[1], \
+                                      &returned[2], &last_time)
+#endif
 
 static void *symbol(Fmu *f, const char *name) {
     void *s = dlsym(f->library, name);
@@ -92,7 +139,9 @@ int main(int argc, char **argv) {
     if (argc != 2) { fprintf(stderr, "usage: %s CONFIG\n", argv[0]); return 2; }
     FILE *config = fopen(argv[1], "r");
     if (!config) { perror(argv[1]); return 2; }
+#if FMI_VERSION == 2
     static fmi2CallbackFunctions callbacks = {logger, calloc, free, NULL, NULL};
+#endif
     char kind[32];
     double t0 = 0.0, h = 1e-3;
     long steps = 0;
@@ -106,29 +155,50 @@ int main(int argc, char **argv) {
                        f->resources) != 4) return 2;
             f->library = dlopen(f->binary, RTLD_NOW | RTLD_LOCAL);
             if (!f->library) { fprintf(stderr, "dlopen: %s\n", dlerror()); return 1; }
+            f->do_step = (DoStep)symbol(f, F("DoStep"));
+            f->exit_ = (Call)symbol(f, F("ExitInitializationMode"));
+            f->terminate = (Call)symbol(f, F("Terminate"));
+            f->free_instance = (FreeInstance)symbol(f, F("FreeInstance"));
+#if FMI_VERSION == 2
             f->set_real = (SetReal)symbol(f, "fmi2SetReal");
             f->get_real = (GetReal)symbol(f, "fmi2GetReal");
             f->set_integer = (SetInteger)symbol(f, "fmi2SetInteger");
             f->set_boolean = (SetInteger)symbol(f, "fmi2SetBoolean");
-            f->do_step = (DoStep)symbol(f, "fmi2DoStep");
             f->enter = (Call)symbol(f, "fmi2EnterInitializationMode");
-            f->exit_ = (Call)symbol(f, "fmi2ExitInitializationMode");
-            f->terminate = (Call)symbol(f, "fmi2Terminate");
-            f->free_instance = (FreeInstance)symbol(f, "fmi2FreeInstance");
             f->setup = (SetupExperiment)symbol(f, "fmi2SetupExperiment");
             Instantiate instantiate = (Instantiate)symbol(f, "fmi2Instantiate");
             f->component = instantiate(f->instance, 1, f->guid, f->resources, &callbacks, 0, 1);
-            if (!f->component) { fprintf(stderr, "fmi2Instantiate of %s failed\n", f->instance); return 1; }
+#else
+            f->set_real = (SetReal)symbol(f, "fmi3SetFloat64");
+            f->get_real = (GetReal)symbol(f, "fmi3GetFloat64");
+            f->set_integer = (SetInt32)symbol(f, "fmi3SetInt32");
+            f->set_boolean = (SetBool)symbol(f, "fmi3SetBoolean");
+            f->enter = (EnterInitialization)symbol(f, "fmi3EnterInitializationMode");
+            Instantiate instantiate = (Instantiate)symbol(f, "fmi3InstantiateCoSimulation");
+            f->component = instantiate(f->instance, f->guid, f->resources, false, true, false,
+                                       false, NULL, 0, NULL, log_message, NULL);
+#endif
+            if (!f->component) { fprintf(stderr, "Instantiate of %s failed\n", f->instance); return 1; }
         } else if (!strcmp(kind, "real") || !strcmp(kind, "integer") || !strcmp(kind, "boolean")) {
             int i; fmi2ValueReference vr; double value;
             if (fscanf(config, "%d %u %lf", &i, &vr, &value) != 3) return 2;
             Fmu *f = &fmus[i];
-            if (kind[0] == 'r') check(f->set_real(f->component, &vr, 1, &value), "fmi2SetReal", f);
+            if (kind[0] == 'r') check(SET_REAL(f, &vr, 1, &value), "SetReal", f);
+#if FMI_VERSION == 2
             else {
                 fmi2Integer v = (fmi2Integer)value;
                 check((kind[0] == 'i' ? f->set_integer : f->set_boolean)(f->component, &vr, 1, &v),
-                      "fmi2SetInteger/Boolean", f);
+                      "SetInteger/Boolean", f);
             }
+#else
+            else if (kind[0] == 'i') {
+                int v = (int)value;
+                check(f->set_integer(f->component, &vr, 1, &v, 1), "SetInt32", f);
+            } else {
+                bool v = value != 0.0;
+                check(f->set_boolean(f->component, &vr, 1, &v, 1), "SetBoolean", f);
+            }
+#endif
         } else if (!strcmp(kind, "input") || !strcmp(kind, "output")) {
             int i; fmi2ValueReference vr;
             if (fscanf(config, "%d %u", &i, &vr) != 2) return 2;
@@ -144,14 +214,20 @@ int main(int argc, char **argv) {
         } else { fprintf(stderr, "unknown line %s\n", kind); return 2; }
     }
     fclose(config);
-    for (int i = 0; i < n_fmus; i++)
-        check(fmus[i].setup(fmus[i].component, 0, 0.0, t0, 1, t0 + steps * h), "fmi2SetupExperiment", &fmus[i]);
     /* (the parameters above were set after instantiation, before set-up: both are allowed) */
-    for (int i = 0; i < n_fmus; i++) check(fmus[i].enter(fmus[i].component), "fmi2EnterInitializationMode", &fmus[i]);
+#if FMI_VERSION == 2
+    for (int i = 0; i < n_fmus; i++)
+        check(fmus[i].setup(fmus[i].component, 0, 0.0, t0, 1, t0 + steps * h), "SetupExperiment", &fmus[i]);
+    for (int i = 0; i < n_fmus; i++) check(fmus[i].enter(fmus[i].component), "EnterInitializationMode", &fmus[i]);
+#else
+    for (int i = 0; i < n_fmus; i++)
+        check(fmus[i].enter(fmus[i].component, false, 0.0, t0, true, t0 + steps * h),
+              "EnterInitializationMode", &fmus[i]);
+#endif
     for (int pass = 0, changed = 1; changed && pass <= n_fmus + 1; pass++) {
         changed = 0;
         for (int i = 0; i < n_fmus; i++)
-            check(fmus[i].get_real(fmus[i].component, fmus[i].out_vr, fmus[i].n_out, fmus[i].out), "fmi2GetReal", &fmus[i]);
+            check(GET_REAL(&fmus[i], fmus[i].out_vr, fmus[i].n_out, fmus[i].out), "GetReal", &fmus[i]);
         for (int i = 0; i < n_fmus; i++) {
             Fmu *f = &fmus[i];
             int any = 0;
@@ -161,15 +237,15 @@ int main(int argc, char **argv) {
                     if (v != f->in[j]) { f->in[j] = v; changed = 1; }
                     any = 1;
                 }
-            if (any) check(f->set_real(f->component, f->in_vr, f->n_in, f->in), "fmi2SetReal", f);
+            if (any) check(SET_REAL(f, f->in_vr, f->n_in, f->in), "SetReal", f);
         }
     }
-    for (int i = 0; i < n_fmus; i++) check(fmus[i].exit_(fmus[i].component), "fmi2ExitInitializationMode", &fmus[i]);
+    for (int i = 0; i < n_fmus; i++) check(fmus[i].exit_(fmus[i].component), "ExitInitializationMode", &fmus[i]);
     for (long k = 0; k <= steps; k++) {
         double t = t0 + k * h;
         printf("%ld", k);
         for (int i = 0; i < n_fmus; i++) {
-            check(fmus[i].get_real(fmus[i].component, fmus[i].out_vr, fmus[i].n_out, fmus[i].out), "fmi2GetReal", &fmus[i]);
+            check(GET_REAL(&fmus[i], fmus[i].out_vr, fmus[i].n_out, fmus[i].out), "GetReal", &fmus[i]);
             for (int j = 0; j < fmus[i].n_out; j++) printf(",%.17g", fmus[i].out[j]);
         }
         printf("\n");
@@ -178,10 +254,10 @@ int main(int argc, char **argv) {
             int any = 0;
             for (int j = 0; j < f->n_in; j++)
                 if (f->feed_src[j] >= 0) { f->in[j] = fmus[f->feed_src[j]].out[f->feed_index[j]]; any = 1; }
-            if (any) check(f->set_real(f->component, f->in_vr, f->n_in, f->in), "fmi2SetReal", f);
+            if (any) check(SET_REAL(f, f->in_vr, f->n_in, f->in), "SetReal", f);
         }
         if (k == steps) break;
-        for (int i = 0; i < n_fmus; i++) check(fmus[i].do_step(fmus[i].component, t, h, 1), "fmi2DoStep", &fmus[i]);
+        for (int i = 0; i < n_fmus; i++) check(DO_STEP(&fmus[i], t, h), "DoStep", &fmus[i]);
     }
     fflush(stdout);
     for (int i = 0; i < n_fmus; i++) { fmus[i].terminate(fmus[i].component); fmus[i].free_instance(fmus[i].component); }
