@@ -159,10 +159,10 @@ exported `void finalizePythonInterpreter(void)` in the reverse order of loading
 (pythonfmu's interpreter teardown otherwise reads freed memory at exit and may abort the
 process with `free(): corrupted ...` or `corrupted double-linked list`).
 
-The project's test suite does exactly this with a small C importer (`tests/hosts/fmi_host.c`, FMI 2.0 or 3.0,
-in the project): under `env -i` with only these three variables it runs each FMU alone
-(equal to fmpy to 1e-12) and the four FMUs in a closed loop wired as the SSD wires them
-(Jacobi, 1 ms, bit-identical to the project's own master).
+The project's test suite does exactly this with a small C importer (`tests/hosts/fmi_host.c`
+in the project, FMI 2.0 or 3.0): under `env -i` with only these three variables it runs each
+FMU alone (equal to fmpy to 1e-12) and the four FMUs in a closed loop wired as the SSD wires
+them (Jacobi, 1 ms, bit-identical to the project's own master).
 
 Troubleshooting (each one a test of that suite):
 
