@@ -16,6 +16,7 @@ import zipfile
 from pathlib import Path
 
 from .fmu_build import FMU_SOURCES
+from .system_fmu import OUTPUTS, build_system_fmu
 from ..ssp_io.package import SOURCE_FOLDER
 
 
@@ -61,6 +62,8 @@ def export(build_dir: Path, destination: Path, versions=(2, 3)) -> list[Path]:
         written.append(Path(shutil.copy2(package, destination / package.name)))
     written += [Path(shutil.copy2(s, destination / "scenarios" / s.name))
                 for s in sorted((SOURCE_FOLDER / "scenarios").glob("*.ssv"))]
+    if 2 in built:
+        written.append(build_system_fmu(built[2][1], destination))
     readme = destination / "README.md"
     readme.write_text(_readme(next(iter(built.values()))[0], list(built)), encoding="utf-8")
     return [*written, readme]
@@ -83,6 +86,7 @@ and SSP 1.0 packages that wire them.
 | `FlexibleRobot-fmi3.ssp` | the same system with the FMI 3.0 FMUs |
 | `fmus/*.fmu`, `fmus3/*.fmu` | the FMI 2.0 and FMI 3.0 FMUs, for use one by one |
 | `scenarios/*.ssv` | the six scenarios' parameter sets, names `instance.parameter` |
+| `FlexibleRobotSystem.fmu` | the closed loop as one FMI 2.0 FMU, for one-FMU tools (with FMI 2.0; section 5) |
 
 (This folder holds FMI {" and ".join(f"{v}.0" for v in versions)}.)
 
@@ -193,4 +197,27 @@ Troubleshooting (each one a test of that suite):
   (the plant sub-steps to at most 1 ms).
 - The Estimator and the FuzzyController have direct feedthrough (declared exactly in
   `ModelStructure`); the plant and the trajectory have none.
+
+## 5. The whole closed loop as one FMU (`FlexibleRobotSystem.fmu`)
+
+For a tool that imports one FMU but no SSP (Simulink's FMU block, the paper's own tool):
+fmu-manipulation-toolbox's `fmucontainer` packs the four FMI 2.0 FMUs, wired as the SSD
+wires them, into one FMI 2.0 co-simulation FMU (sequential mode, in the order
+trajectory → plant → estimator → controller). Import it as any co-simulation FMU, with the
+Python of section 1 (and, outside Python, the environment of section 3); its step is 1 ms.
+
+- Parameters: every parameter of the four FMUs, named `instance.parameter` as in
+  `scenarios/*.ssv` (`estimator.mode`, `controller.fls`, `controller.lqg`, `controller.law`,
+  `controller.Ks`, `controller.Kn`, `plant.seed`, ...). Their start values are the baseline's
+  (the SSD's default bindings): to run another scenario, set that scenario's values.
+- Outputs: {", ".join(f"`{name}`" for _, name in OUTPUTS)}.
+
+It computes what the project's master computes in Gauss-Seidel mode exactly (bit for bit)
+when no FMU has both memory and direct feedthrough (`baseline`: the estimator passes the
+measurements through and the PD law is memoryless). Otherwise it differs: the container
+reads an FMU's outputs right after stepping it, with the inputs it had before the step, so
+the filter's estimate pairs its new prior with the previous measurement and the PID's torque
+its new integral with the previous error (a one-step lag, as in ecos); the tracking is of
+the same quality (RMS tracking error within 25 % over 2 s, tested) but the numbers are not
+those of `cosim run`.
 """

@@ -33,7 +33,7 @@ def test_export_writes_everything_and_runs_in_libcosim_elsewhere(ssp_package, ss
     assert main(["export", str(destination), "--build-dir", str(build_dir)]) == 0
     names = {p.relative_to(destination).as_posix() for p in destination.rglob("*") if p.is_file()}
     assert {"README.md", "FlexibleRobot.ssp", "fmus/Estimator.fmu", "scenarios/pid.ssv",
-            "FlexibleRobot-fmi3.ssp", "fmus3/Estimator.fmu"} <= names
+            "FlexibleRobot-fmi3.ssp", "fmus3/Estimator.fmu", "FlexibleRobotSystem.fmu"} <= names
     readme = (destination / "README.md").read_text()
     for needle in ("LD_PRELOAD", "PYTHONHOME", "PYTHONPATH", "pythonfmu deploy", "'scipy>=1.10'"):
         assert needle in readme

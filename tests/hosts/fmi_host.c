@@ -17,7 +17,7 @@
  *
  * It prints one line per communication point: k, then every FMU's outputs (%.17g).  After
  * freeing every instance it calls each binary's finalizePythonInterpreter() in reverse load
- * order (pythonfmu's exit-time defect).  Exit codes: 0 done, 1 a failed call, 2 bad usage.
+ * order (pythonfmu's exit-time defect), where the binary has one.  Exit codes: 0 done, 1 a failed call, 2 bad usage.
  */
 #include <dlfcn.h>
 #include <stdarg.h>
@@ -103,7 +103,13 @@ static int n_fmus;
 #if FMI_VERSION == 2
 static void logger(fmi2ComponentEnvironment env, fmi2String instance, fmi2Status status,
                    fmi2String category, fmi2String message, ...) {
-    if (status >= 1) fprintf(stderr, "[%s] %s\n", instance, message);
+    if (status < 1) return;
+    va_list arguments; /* FMI 2.0: the message is a printf format */
+    va_start(arguments, message);
+    fprintf(stderr, "[%s] ", instance);
+    vfprintf(stderr, message, arguments);
+    fprintf(stderr, "\n");
+    va_end(arguments);
 }
 #else
 static void log_message(void *env, int status, const char *category, const char *message) {
@@ -261,6 +267,10 @@ int main(int argc, char **argv) {
     }
     fflush(stdout);
     for (int i = 0; i < n_fmus; i++) { fmus[i].terminate(fmus[i].component); fmus[i].free_instance(fmus[i].component); }
-    for (int i = n_fmus - 1; i >= 0; i--) ((Finalize)symbol(&fmus[i], "finalizePythonInterpreter"))();
+    /* pythonfmu's binaries export it; another FMU (a container of them) need not */
+    for (int i = n_fmus - 1; i >= 0; i--) {
+        Finalize finalize = (Finalize)dlsym(fmus[i].library, "finalizePythonInterpreter");
+        if (finalize) finalize();
+    }
     return 0;
 }
