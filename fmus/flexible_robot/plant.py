@@ -71,6 +71,47 @@ class NoiseParameters:
 
 
 @dataclass(frozen=True)
+class SensorFaults:
+    """Conditions the adaptive filter is for (MODEL.md §1): a measurement-noise burst and a
+    bias step on the measured joint angles.  The defaults leave the measurements untouched.
+
+    Attributes
+    ----------
+    noise_burst_start, noise_burst_duration : float
+        Inside [start, start + duration) [s] ...
+    noise_burst_factor : float
+        ... the std of the θ and θ̇ measurement noise is multiplied by this (the same draws,
+        scaled).
+    theta_bias1, theta_bias2 : float
+        Constant biases of the measured angles [rad] ...
+    bias_start : float
+        ... for t ≥ ``bias_start`` [s].
+    """
+
+    noise_burst_start: float = parameter(0.0, "s", "Start of the measurement-noise burst")
+    noise_burst_duration: float = parameter(0.0, "s", "Duration of the measurement-noise burst "
+                                            "(0: none)", minimum=0.0)
+    noise_burst_factor: float = parameter(1.0, "1", "Factor on sigma_theta and sigma_omega "
+                                          "inside the burst", minimum=0.0)
+    theta_bias1: float = parameter(0.0, "rad", "Bias of the measured theta1 from bias_start")
+    theta_bias2: float = parameter(0.0, "rad", "Bias of the measured theta2 from bias_start")
+    bias_start: float = parameter(0.0, "s", "Time the angle biases start")
+
+    def problems(self) -> list[str]:
+        """Return one message per invalid parameter (empty when all are valid)."""
+        return (non_negative(self, ("noise_burst_duration", "noise_burst_factor"))
+                + finite(self, ("noise_burst_start", "theta_bias1", "theta_bias2", "bias_start")))
+
+    def in_burst(self, time: float) -> bool:
+        """Whether ``time`` [s] is inside the noise burst."""
+        return self.noise_burst_start <= time < self.noise_burst_start + self.noise_burst_duration
+
+    def biased(self, time: float) -> bool:
+        """Whether the angles carry a (non-zero) bias at ``time`` [s]."""
+        return time >= self.bias_start and (self.theta_bias1 != 0.0 or self.theta_bias2 != 0.0)
+
+
+@dataclass(frozen=True)
 class InitialState:
     """Initial state; the default angles put the tip at the square's start corner (6.3, −6.3).
 
@@ -167,15 +208,23 @@ class FlexibleRobotPlant:
     initial_state : InitialState
     integration : IntegrationSettings
         How many RK4 steps a communication step takes.
+    faults : SensorFaults
+        Noise burst and angle biases (none by default).
+    start_time : float
+        Time of the initial state [s] (the faults are scheduled in time).
     """
 
     def __init__(self, arm: ArmParameters = ArmParameters(), noise: NoiseParameters = NoiseParameters(),
                  initial_state: InitialState = InitialState(),
-                 integration: IntegrationSettings = IntegrationSettings()):
+                 integration: IntegrationSettings = IntegrationSettings(),
+                 faults: SensorFaults = SensorFaults(), start_time: float = 0.0):
         self.arm = FlexibleArm(arm)
         #: The noise levels (replaced whole when a tunable level changes).
         self.noise = noise
         self.integration = integration
+        self.faults = faults
+        #: The time the outputs belong to [s].
+        self.time = start_time
         self.state = initial_state.as_state()
         process, measurement = (np.random.default_rng(s)
                                 for s in np.random.SeedSequence(noise.seed).spawn(2))
@@ -187,8 +236,11 @@ class FlexibleRobotPlant:
         """Current outputs, in the order of :data:`OUTPUT_NAMES`."""
         return self._outputs
 
-    def step(self, tau1: float, tau2: float, step_size: float):
+    def step(self, tau1: float, tau2: float, step_size: float, end_time: float | None = None):
         """Advance one communication step of ``step_size`` [s] with the torques held.
+
+        ``end_time`` is the time reached (default: :attr:`time` + ``step_size``); a master's
+        own time arithmetic (t0 + k·h) decides when the faults begin.
 
         Raises
         ------
@@ -214,17 +266,19 @@ class FlexibleRobotPlant:
                 f"dtheta2, dq1, dq2) = ({start}) with tau = ({tau1:.6g}, {tau2:.6g}) N.m "
                 "gave a non-finite state")
         self.state = x
+        self.time = self.time + step_size if end_time is None else end_time
         self._outputs = self._compute_outputs()
 
     def get_state(self) -> dict:
         """The dynamic state (JSON data): arm state, outputs, both noise streams."""
-        return {"state": list(self.state), "outputs": list(self._outputs),
+        return {"state": list(self.state), "time": self.time, "outputs": list(self._outputs),
                 "process_noise": self._process_noise.get_state(),
                 "measurement_noise": self._measurement_noise.get_state()}
 
     def set_state(self, state: dict):
         """Restore what :meth:`get_state` returned."""
         self.state = tuple(state["state"])
+        self.time = state["time"]
         self._outputs = tuple(state["outputs"])
         self._process_noise.set_state(state["process_noise"])
         self._measurement_noise.set_state(state["measurement_noise"])
@@ -236,11 +290,20 @@ class FlexibleRobotPlant:
         v = self._measurement_noise.draw()
         delta1, delta2 = self.arm.tip_deflections(q1, q2)
         x_tip, y_tip = self.arm.end_effector(x[:4])
+        sigma_theta, sigma_omega = n.sigma_theta, n.sigma_omega
+        faults = self.faults
+        if faults.in_burst(self.time):
+            sigma_theta *= faults.noise_burst_factor
+            sigma_omega *= faults.noise_burst_factor
+        theta1_meas, theta2_meas = th1 + sigma_theta * v[0], th2 + sigma_theta * v[1]
+        if faults.biased(self.time):
+            theta1_meas += faults.theta_bias1
+            theta2_meas += faults.theta_bias2
         return (
             th1, th2, dth1, dth2, q1, q2, dq1, dq2,
             delta1 + n.sigma_delta * v[4], delta2 + n.sigma_delta * v[5],
             x_tip, y_tip,
-            th1 + n.sigma_theta * v[0], th2 + n.sigma_theta * v[1],
-            dth1 + n.sigma_omega * v[2], dth2 + n.sigma_omega * v[3],
+            theta1_meas, theta2_meas,
+            dth1 + sigma_omega * v[2], dth2 + sigma_omega * v[3],
             self.arm.energy_of_state(x),
         )

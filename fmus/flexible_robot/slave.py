@@ -2,9 +2,11 @@
 
 from ..shared.fmi_slave_support import SlaveLogic
 from .dynamics import ArmParameters
-from .plant import FlexibleRobotPlant, InitialState, IntegrationSettings, NoiseParameters
+from .plant import (FlexibleRobotPlant, InitialState, IntegrationSettings, NoiseParameters,
+                    SensorFaults)
 
-_PARAMETER_GROUPS = (ArmParameters, NoiseParameters, InitialState, IntegrationSettings)
+_PARAMETER_GROUPS = (ArmParameters, NoiseParameters, SensorFaults, InitialState,
+                     IntegrationSettings)
 _OUTPUTS = {
     "theta1": ("rad", "True absolute angle of link 1"),
     "theta2": ("rad", "True angle of link 2 relative to link 1's tip tangent"),
@@ -40,14 +42,14 @@ class FlexibleRobot(SlaveLogic):
         self.add_outputs(_OUTPUTS, depends_on=())
 
     def build_core(self):
-        arm, noise, initial_state, integration = self.parameter_groups(_PARAMETER_GROUPS)
-        return FlexibleRobotPlant(arm, noise, initial_state, integration)
+        arm, noise, faults, initial_state, integration = self.parameter_groups(_PARAMETER_GROUPS)
+        return FlexibleRobotPlant(arm, noise, initial_state, integration, faults, self.time)
 
     def core_outputs(self):
         return self._core.outputs()
 
     def core_step(self, current_time, step_size):
-        self._core.step(self.tau1, self.tau2, step_size)
+        self._core.step(self.tau1, self.tau2, step_size, current_time + step_size)
 
     def retune_core(self):
         """The noise levels are tunable: the next step draws with the new ones."""

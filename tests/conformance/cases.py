@@ -136,7 +136,9 @@ CASES = [
                         ("mh2", -2.0), ("mp", -1.0), ("sigma_w", -0.5),
                         ("sigma_theta", -1e-3), ("sigma_omega", -0.1), ("sigma_delta", -1.0),
                         ("substeps", 0), ("L1", float("nan")), ("theta1_0", float("inf")),
-                        ("A", 0.0), ("beta", -1.0), ("zeta_s", -0.1), ("seed", -1)],
+                        ("A", 0.0), ("beta", -1.0), ("zeta_s", -0.1), ("seed", -1),
+                        ("noise_burst_duration", -1.0), ("noise_burst_factor", -2.0),
+                        ("bias_start", float("nan"))],
         variant={"seed": 7},
         seed_parameter="seed",
         run_ender={"inputs": {"tau1": 1e300}, "reason": "the run is over: the step from t = 0 s "

@@ -9,7 +9,7 @@ import pytest
 from flexible_robot_cosim.fmus.flexible_robot import (ArmParameters, FlexibleRobotPlant,
                                                       InitialState, IntegrationSettings,
                                                       NoiseParameters, OUTPUT_NAMES,
-                                                      PlantDivergedError)
+                                                      PlantDivergedError, SensorFaults)
 from tests.clean_room.instance import open_instance
 
 from . import independent_model
@@ -183,3 +183,53 @@ def test_the_disturbance_per_unit_time_does_not_depend_on_the_communication_step
         momenta.append((plant.arm.mass_matrix(q) @ dq)[:2])
     expected = sigma_w * math.sqrt(1e-3 * stop)
     assert np.std(momenta, axis=0) == pytest.approx([expected, expected], rel=0.15)
+
+
+QUIET_DRAWS = dict(sigma_w=0.0, sigma_theta=2e-3, sigma_omega=2e-2)
+
+
+def _measured(faults, steps=400):
+    plant = FlexibleRobotPlant(noise=NoiseParameters(**QUIET_DRAWS), faults=faults)
+    rows = [plant.outputs()]
+    for k in range(steps):
+        plant.step(0.0, 0.0, 1e-3, (k + 1) * 1e-3)
+        rows.append(plant.outputs())
+    return np.array(rows)
+
+
+def test_a_noise_burst_scales_the_same_draws_inside_its_window_only():
+    """[0.1005, 0.3005) s at factor 5 (edges between communication points, where float
+    time arithmetic cannot decide): errors exactly 5× those of the run without, elsewhere
+    equal."""
+    column = {name: i for i, name in enumerate(OUTPUT_NAMES)}
+    calm = _measured(SensorFaults())
+    burst = _measured(SensorFaults(noise_burst_start=0.1005, noise_burst_duration=0.2,
+                                   noise_burst_factor=5.0))
+    times = np.arange(401) * 1e-3
+    inside = (times >= 0.1005) & (times < 0.3005)
+    for measured, true in (("theta1_meas", "theta1"), ("dtheta2_meas", "dtheta2")):
+        calm_error = calm[:, column[measured]] - calm[:, column[true]]
+        burst_error = burst[:, column[measured]] - burst[:, column[true]]
+        np.testing.assert_allclose(burst_error[inside], 5.0 * calm_error[inside], rtol=1e-9)
+        np.testing.assert_array_equal(burst_error[~inside], calm_error[~inside])
+    assert np.std(burst[inside, column["theta1_meas"]] - burst[inside, column["theta1"]]) \
+        == pytest.approx(5 * 2e-3, rel=0.2)
+
+
+def test_an_angle_bias_steps_in_at_its_start():
+    column = {name: i for i, name in enumerate(OUTPUT_NAMES)}
+    calm = _measured(SensorFaults())
+    biased = _measured(SensorFaults(theta_bias1=0.01, theta_bias2=-0.02, bias_start=0.2005))
+    times = np.arange(401) * 1e-3
+    after = times >= 0.2005
+    for name, bias in (("theta1_meas", 0.01), ("theta2_meas", -0.02)):
+        difference = biased[:, column[name]] - calm[:, column[name]]
+        np.testing.assert_allclose(difference[after], bias, rtol=1e-12)
+        np.testing.assert_array_equal(difference[~after], 0.0)
+    np.testing.assert_array_equal(biased[:, column["dtheta1_meas"]], calm[:, column["dtheta1_meas"]])
+
+
+def test_the_default_faults_leave_every_output_bit_identical():
+    np.testing.assert_array_equal(_measured(SensorFaults()), _measured(SensorFaults(
+        noise_burst_start=1.0, noise_burst_duration=0.0, noise_burst_factor=7.0,
+        theta_bias1=0.0, theta_bias2=0.0, bias_start=0.0)))
