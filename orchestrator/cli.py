@@ -100,11 +100,21 @@ def _run(args) -> int:
                   f"(real-time factor {m['real_time_factor']:.1f}) -> {result.folder}")
         if result.error is not None:
             print(f"cosim: {scenario_id}: {result.error}", file=sys.stderr)
+        if args.animate:
+            from .reporting.animation import animate
+            print(f"  animation {animate(result.folder / 'results.csv', result.folder / 'arm.gif')}")
     if args.scenario == "all":
         summary = write_summary(results, args.out)
         print(f"\nsummary written to {summary}\n")
         print(summary.read_text(encoding="utf-8").split("![")[0])
     return 1 if any(r.error is not None for r in results) else 0
+
+
+def _animate(args) -> int:
+    from .reporting.animation import animate
+    out = args.out or args.results_dir / "arm.gif"
+    print(f"wrote {animate(args.results_dir / 'results.csv', out, args.fps, args.exaggerate)}")
+    return 0
 
 
 def _sweep(args) -> int:
@@ -218,6 +228,9 @@ def make_parser() -> argparse.ArgumentParser:
                      help="write every N-th communication point to results.csv (metrics use all)")
     run.add_argument("--force", action="store_true",
                      help="replace the results of an earlier run in OUT (otherwise refused)")
+    run.add_argument("--animate", action="store_true",
+                     help="also write OUT/<scenario>/arm.gif (see 'cosim animate'; needs every "
+                          "point in results.csv)")
     add_package_option(run)
     run.set_defaults(handler=_run)
 
@@ -239,6 +252,20 @@ def make_parser() -> argparse.ArgumentParser:
                        help="folder of runs.csv (resumed when present), summary.md, box plots")
     add_package_option(sweep)
     sweep.set_defaults(handler=_sweep)
+
+    animating = commands.add_parser("animate", formatter_class=formatter,
+                                    help="animate the arm of a run from RESULTS_DIR/results.csv "
+                                         "as a GIF (links along their mode shapes, deflections "
+                                         "magnified, reference, tip trace, t, lambda, alpha)")
+    animating.add_argument("results_dir", type=Path, metavar="RESULTS_DIR",
+                           help="a scenario's results folder (OUT/<scenario>)")
+    animating.add_argument("--out", type=Path, default=None,
+                           help="the GIF to write (default: RESULTS_DIR/arm.gif)")
+    animating.add_argument("--fps", type=float, default=20.0,
+                           help="frames per second, one per 1/fps s of simulated time")
+    animating.add_argument("--exaggerate", type=float, default=10.0,
+                           help="magnification K of the links' transverse deflections")
+    animating.set_defaults(handler=_animate)
 
     simulate = commands.add_parser("simulate", formatter_class=formatter,
                                    help="simulate one built FMU alone, inputs at their start values")

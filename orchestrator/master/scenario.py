@@ -21,7 +21,7 @@ from ..ssp_io.system_structure import read_ssd, read_ssv
 
 DIVERGED = "diverged"
 #: What a run writes into its folder (a rerun refuses to mix with them without ``force``).
-RESULT_FILES = ("results.csv", "metrics.json", *PLOT_FILES)
+RESULT_FILES = ("results.csv", "metrics.json", *PLOT_FILES, "arm.gif")
 
 
 def claim_output(folder: Path, ours, force: bool = False):
