@@ -4,7 +4,7 @@ VENV ?= .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: install build run sweep test test-fast bench clean
+.PHONY: install build run sweep study test test-fast bench clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -23,6 +23,10 @@ run: build
 sweep: build
 	$(BIN)/cosim sweep baseline,lqg-ekf,lqg-flaekf,fls-lqg-ekf,fls-lqg-flaekf,pid --seeds 20 --out sweep
 
+# The study's grid (see orchestrator/sweeps/study.py): 340 runs of 42 s, about 16 minutes on 2 cores.
+study: build
+	$(BIN)/cosim study --seeds 10 --out study
+
 test: install
 	$(BIN)/python -m pytest
 
@@ -38,4 +42,4 @@ bench: build
 	$(BIN)/python benchmarks/fmi3_twins.py
 
 clean:
-	rm -rf build results sweep .pytest_cache
+	rm -rf build results sweep study .pytest_cache

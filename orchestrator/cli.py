@@ -138,6 +138,21 @@ def _sweep(args) -> int:
     return 0
 
 
+def _study(args) -> int:
+    from .sweeps.study import study_tasks, write_study_summary
+    package = _package(args)
+    if args.workers is not None and args.workers < 1:
+        raise ConfigurationError(f"--workers {args.workers}: must be >= 1")
+    tasks = study_tasks(args.seeds)
+    claim_output(args.out, ("summary.md", "claims.png"), force=True)  # runs.csv is resumed
+    rows = run_sweep(package, tasks, args.out, args.stop_time, None, args.workers,
+                     args.scheduler)
+    summary = write_study_summary(rows, args.out, args.seeds, args.stop_time)
+    print(f"{len(rows)} runs in {args.out / 'runs.csv'}; summary written to {summary}\n")
+    print(summary.read_text(encoding="utf-8").split("\n## ")[0])
+    return 0
+
+
 def _simulate(args) -> int:
     fmu = _built_fmu(args)
     result, wall_time = simulate_alone(fmu, args.stop_time, args.step,
@@ -252,6 +267,21 @@ def make_parser() -> argparse.ArgumentParser:
                        help="folder of runs.csv (resumed when present), summary.md, box plots")
     add_package_option(sweep)
     sweep.set_defaults(handler=_sweep)
+
+    study = commands.add_parser("study", formatter_class=formatter,
+                                help="where the paper's claims hold: conditions (noise burst, "
+                                     "angle bias, payload mismatch, noise x0.25 and x4, FLS "
+                                     "gain) x scenarios x seeds on Dask, verdicts per condition")
+    study.add_argument("--seeds", type=int, default=10, help="noise seeds 1..N per combination")
+    study.add_argument("--stop-time", type=float, default=None, help="stop time [s] (default 42)")
+    study.add_argument("--workers", type=int, default=None,
+                       help="worker processes of the local Dask cluster (default: one per core)")
+    study.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                       help="run on an existing Dask scheduler instead")
+    study.add_argument("--out", type=Path, default=Path("study"),
+                       help="folder of runs.csv (resumed when present), summary.md, claims.png")
+    add_package_option(study)
+    study.set_defaults(handler=_study)
 
     animating = commands.add_parser("animate", formatter_class=formatter,
                                     help="animate the arm of a run from RESULTS_DIR/results.csv "

@@ -29,21 +29,25 @@ STATUS_COLUMNS = ("status", "status_time", "error")
 
 @dataclass(frozen=True)
 class SweepTask:
-    """One run of a sweep: a scenario, a seed of the plant's noise, and varied values."""
+    """One run of a sweep: a scenario, a seed of the plant's noise, and varied values; in a
+    study, also the condition it runs under (a label and its fixed overrides)."""
 
     scenario: str
     seed: int
     varied: tuple = ()
+    condition: str = ""
+    settings: tuple = ()
 
     @property
     def key(self) -> str:
         """Identifies the run in ``runs.csv`` (for resuming)."""
         values = ";".join(f"{name}={value!r}" for name, value in self.varied)
-        return f"{self.scenario}|seed={self.seed}|{values}"
+        key = f"{self.scenario}|seed={self.seed}|{values}"
+        return f"{self.condition}|{key}" if self.condition else key
 
     @property
     def overrides(self) -> dict:
-        return {SEED_PARAMETER: self.seed, **dict(self.varied)}
+        return {SEED_PARAMETER: self.seed, **dict(self.settings), **dict(self.varied)}
 
 
 def parse_vary(assignments) -> dict:
@@ -88,7 +92,8 @@ def run_task(package: bytes, task: SweepTask, stop_time=None, step=None) -> dict
         with os.fdopen(handle, "wb") as stream:
             stream.write(package)
         path = _PACKAGES[digest] = Path(name)
-    row = {"key": task.key, "scenario": task.scenario, "seed": task.seed, **dict(task.varied)}
+    row = {"key": task.key, "condition": task.condition, "scenario": task.scenario,
+           "seed": task.seed, **dict(task.varied)}
     try:
         _, metrics, _, _ = simulate_scenario(path, task.scenario, stop_time, step,
                                              overrides=task.overrides)
@@ -100,9 +105,10 @@ def run_task(package: bytes, task: SweepTask, stop_time=None, step=None) -> dict
 class RunsFile:
     """``runs.csv``: one row per finished run, appended and flushed as runs arrive."""
 
-    def __init__(self, path: Path, varied_names):
+    def __init__(self, path: Path, varied_names, conditions: bool = False):
         self.path = path
-        self.columns = ["key", "scenario", "seed", *varied_names, *STATUS_COLUMNS, *METRIC_NAMES]
+        self.columns = ["key", *(["condition"] if conditions else []), "scenario", "seed",
+                        *varied_names, *STATUS_COLUMNS, *METRIC_NAMES]
         if path.exists():
             with open(path, newline="", encoding="utf-8") as stream:
                 header = next(csv.reader(stream), None)
@@ -142,7 +148,7 @@ def run_sweep(package: Path, tasks: list, out: Path, stop_time=None, step=None,
     from dask.distributed import Client, LocalCluster, as_completed
 
     varied_names = [name for name, _ in tasks[0].varied] if tasks else []
-    runs = RunsFile(out / "runs.csv", varied_names)
+    runs = RunsFile(out / "runs.csv", varied_names, any(t.condition for t in tasks))
     done = runs.finished()
     pending = [t for t in tasks if t.key not in done]
     if pending:

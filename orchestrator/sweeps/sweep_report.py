@@ -81,6 +81,7 @@ def claims(rows, varied_names=()):
         found.append(("Filtering alone improves tracking", "lqg-ekf − baseline < 0 and "
                       "lqg-flaekf − baseline < 0", _all([_verdict(d[1], d[2]) for d in ds]),
                       "; ".join(map(fmt, ds))))
+    if need("lqg-ekf", "lqg-flaekf"):
         d = diff("lqg-flaekf", "lqg-ekf")
         found.append(("The FLAEKF is better than the EKF", "lqg-flaekf − lqg-ekf < 0",
                       _verdict(d[1], d[2]), fmt(d)))
