@@ -117,6 +117,14 @@ def _animate(args) -> int:
     return 0
 
 
+def _run_on_dask(args, package, tasks, outputs, step=None) -> list[dict]:
+    """Run ``tasks`` of a sweep or study on Dask into ``args.out``; every row of its runs.csv."""
+    if args.workers is not None and args.workers < 1:
+        raise ConfigurationError(f"--workers {args.workers}: must be >= 1")
+    claim_output(args.out, outputs, force=True)  # writable; runs.csv is resumed
+    return run_sweep(package, tasks, args.out, args.stop_time, step, args.workers, args.scheduler)
+
+
 def _sweep(args) -> int:
     package = _package(args)
     known = [s.id for s in list_scenarios(package)]
@@ -126,12 +134,8 @@ def _sweep(args) -> int:
         raise ConfigurationError(f"unknown scenario {', '.join(map(repr, unknown))}; known: "
                                  f"{', '.join(known)}")
     varied = parse_vary(args.vary)
-    tasks = sweep_tasks(scenarios, args.seeds, varied)
-    if args.workers is not None and args.workers < 1:
-        raise ConfigurationError(f"--workers {args.workers}: must be >= 1")
-    claim_output(args.out, ("summary.md",), force=True)  # writable; runs.csv is resumed
-    rows = run_sweep(package, tasks, args.out, args.stop_time, args.step, args.workers,
-                     args.scheduler)
+    rows = _run_on_dask(args, package, sweep_tasks(scenarios, args.seeds, varied), ("summary.md",),
+                        args.step)
     summary = write_sweep_summary(rows, args.out, list(varied))
     print(f"{len(rows)} runs in {args.out / 'runs.csv'}; summary written to {summary}\n")
     print(summary.read_text(encoding="utf-8").split("## Every pair")[0])
@@ -140,13 +144,7 @@ def _sweep(args) -> int:
 
 def _study(args) -> int:
     from .sweeps.study import study_tasks, write_study_summary
-    package = _package(args)
-    if args.workers is not None and args.workers < 1:
-        raise ConfigurationError(f"--workers {args.workers}: must be >= 1")
-    tasks = study_tasks(args.seeds)
-    claim_output(args.out, ("summary.md", "claims.png"), force=True)  # runs.csv is resumed
-    rows = run_sweep(package, tasks, args.out, args.stop_time, None, args.workers,
-                     args.scheduler)
+    rows = _run_on_dask(args, _package(args), study_tasks(args.seeds), ("summary.md", "claims.png"))
     summary = write_study_summary(rows, args.out, args.seeds, args.stop_time)
     print(f"{len(rows)} runs in {args.out / 'runs.csv'}; summary written to {summary}\n")
     print(summary.read_text(encoding="utf-8").split("\n## ")[0])
@@ -212,6 +210,18 @@ def make_parser() -> argparse.ArgumentParser:
                              help="root folder of the build products")
         add_version_option(command)
 
+    def add_dask_options(command):
+        command.add_argument("--seeds", type=int, default=10,
+                             help="noise seeds 1..N per combination")
+        command.add_argument("--workers", type=int, default=None,
+                             help="worker processes of the local Dask cluster (default: one per "
+                                  "core)")
+        command.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                             help="run on an existing Dask scheduler (e.g. tcp://host:8786) "
+                                  "instead")
+        command.add_argument("--stop-time", type=float, default=None,
+                             help="stop time [s] (default 42)")
+
     exporting = commands.add_parser("export", formatter_class=formatter,
                                     help="write the FMUs, the SSP, the parameter sets and a README "
                                          "on running them in other tools into DIR")
@@ -254,14 +264,9 @@ def make_parser() -> argparse.ArgumentParser:
                                      "statistics of the paper's claims")
     sweep.add_argument("scenarios", metavar="SCENARIO[,SCENARIO...]",
                        help="comma-separated scenario ids")
-    sweep.add_argument("--seeds", type=int, default=10, help="noise seeds 1..N per combination")
     sweep.add_argument("--vary", action="append", default=[], metavar="INSTANCE.PARAMETER=V1,V2",
                        help="values to sweep (repeatable; every combination is run)")
-    sweep.add_argument("--workers", type=int, default=None,
-                       help="worker processes of the local Dask cluster (default: one per core)")
-    sweep.add_argument("--scheduler", default=None, metavar="ADDRESS",
-                       help="run on an existing Dask scheduler (e.g. tcp://host:8786) instead")
-    sweep.add_argument("--stop-time", type=float, default=None, help="stop time [s] (default 42)")
+    add_dask_options(sweep)
     sweep.add_argument("--step", type=float, default=None, help="communication step [s] (default 1 ms)")
     sweep.add_argument("--out", type=Path, default=Path("sweep"),
                        help="folder of runs.csv (resumed when present), summary.md, box plots")
@@ -272,12 +277,7 @@ def make_parser() -> argparse.ArgumentParser:
                                 help="where the paper's claims hold: conditions (noise burst, "
                                      "angle bias, payload mismatch, noise x0.25 and x4, FLS "
                                      "gain) x scenarios x seeds on Dask, verdicts per condition")
-    study.add_argument("--seeds", type=int, default=10, help="noise seeds 1..N per combination")
-    study.add_argument("--stop-time", type=float, default=None, help="stop time [s] (default 42)")
-    study.add_argument("--workers", type=int, default=None,
-                       help="worker processes of the local Dask cluster (default: one per core)")
-    study.add_argument("--scheduler", default=None, metavar="ADDRESS",
-                       help="run on an existing Dask scheduler instead")
+    add_dask_options(study)
     study.add_argument("--out", type=Path, default=Path("study"),
                        help="folder of runs.csv (resumed when present), summary.md, claims.png")
     add_package_option(study)
