@@ -7,16 +7,11 @@ from pathlib import Path
 import sys
 import traceback
 
-from .packaging.fmu_build import FMI_VERSIONS, FMU_SOURCES, build_all
-from .errors import ConfigurationError, CosimError
-from .packaging.export import export
-from .packaging.fmu_docs import variable_table
-from .reporting.report import SUMMARY_FILES, write_summary
-from .sweeps.sweep import parse_vary, run_sweep, sweep_tasks
-from .sweeps.sweep_report import write_sweep_summary
-from .master.scenario import RESULT_FILES, claim_output, list_scenarios, run_scenario
-from .ssp_io.package import pack_ssp
-from .master.standalone import StandaloneRunError, parse_assignments, simulate_alone
+from .errors import ConfigurationError, CosimError, StandaloneRunError
+from .packaging.fmu_build import FMI_VERSIONS, FMU_SOURCES
+
+# Each command imports what it needs when it runs (fmpy, numpy, matplotlib, scipy and dask
+# take a second to import): 'cosim --help', 'list' and 'describe' start in a fraction of it.
 
 DEFAULT_BUILD_DIR = Path("build")
 #: The SSP package of each FMI version, in BUILD_DIR/ssp/.
@@ -29,6 +24,8 @@ def fmu_folder(build_dir: Path, fmi_version: int) -> Path:
 
 
 def _build(args) -> int:
+    from .packaging.fmu_build import build_all
+    from .ssp_io.package import pack_ssp
     for version in FMI_VERSIONS:
         for path in build_all(fmu_folder(args.build_dir, version), args.models or None, version):
             print(f"built {path}")
@@ -40,6 +37,7 @@ def _build(args) -> int:
 
 
 def _describe(args) -> int:
+    from .packaging.fmu_docs import variable_table
     print(variable_table(_built_fmu(args)))
     return 0
 
@@ -59,6 +57,7 @@ def _package(args) -> Path:
 
 
 def _export(args) -> int:
+    from .packaging.export import export
     versions = list(FMI_VERSIONS) if args.fmi_version is None else [args.fmi_version]
     files = export(args.build_dir, args.destination, versions)
     print(f"exported {len(files)} files to {args.destination} (see {args.destination / 'README.md'})")
@@ -66,12 +65,16 @@ def _export(args) -> int:
 
 
 def _list(args) -> int:
+    from .ssp_io.package import list_scenarios
     for scenario in list_scenarios(_package(args)):
         print(f"{scenario.id:16} {scenario.description}")
     return 0
 
 
 def _run(args) -> int:
+    from .master.scenario import RESULT_FILES, claim_output
+    from .master.standalone import parse_assignments
+    from .ssp_io.package import list_scenarios
     package = _package(args)
     known = [s.id for s in list_scenarios(package)]
     if args.scenario != "all" and args.scenario not in known:
@@ -81,33 +84,63 @@ def _run(args) -> int:
     overrides = parse_assignments(args.set)
     if args.csv_every < 1:
         raise ConfigurationError(f"--csv-every {args.csv_every}: must be >= 1")
+    if args.workers is not None and args.workers < 1:
+        raise ConfigurationError(f"--workers {args.workers}: must be >= 1")
+    if args.real_time is not None and not args.real_time > 0:
+        raise ConfigurationError(f"--real-time {args.real_time}: the factor must be > 0")
     # Every output is checked before the first simulation starts.
     for scenario_id in ids:
         claim_output(args.out / scenario_id, RESULT_FILES, args.force)
     if args.scenario == "all":
+        from .reporting.report import SUMMARY_FILES
         claim_output(args.out, SUMMARY_FILES, args.force)
-    results = []
-    for scenario_id in ids:
-        result = run_scenario(package, scenario_id, args.out, args.stop_time, args.step,
-                              args.algorithm, overrides, args.csv_every, force=True)
-        results.append(result)
-        m = result.metrics
-        if m["rms_tracking_error"] is None:
-            print(f"{scenario_id:16} {m['status']:10} (nothing recorded) -> {result.folder}")
-        else:
-            print(f"{scenario_id:16} {m['status']:10} RMS e = {m['rms_tracking_error']:.4f} m, "
-                  f"max e = {m['max_tracking_error']:.4f} m, {m['wall_time']:.1f} s wall "
-                  f"(real-time factor {m['real_time_factor']:.1f}) -> {result.folder}")
-        if result.error is not None:
-            print(f"cosim: {scenario_id}: {result.error}", file=sys.stderr)
-        if args.animate:
-            from .reporting.animation import animate
-            print(f"  animation {animate(result.folder / 'results.csv', result.folder / 'arm.gif')}")
+    options = dict(stop_time=args.stop_time, step=args.step, algorithm=args.algorithm,
+                   overrides=overrides, csv_every=args.csv_every, real_time=args.real_time)
+    if args.workers is None:
+        from .master.concurrent_runs import default_workers
+        args.workers = default_workers()
+    if len(ids) > 1 and args.workers > 1:
+        from .master.concurrent_runs import run_concurrently
+        results, interrupted = run_concurrently(package, ids, args.out, args.workers,
+                                                lambda result: _ran(args, result), **options)
+        for scenario_id in interrupted:
+            print(f"{scenario_id:16} interrupted -> {args.out / scenario_id}")
+        if interrupted:
+            raise KeyboardInterrupt
+    else:
+        from .master.scenario import run_scenario
+        results = []
+        for scenario_id in ids:
+            results.append(run_scenario(package, scenario_id, args.out, force=True, **options))
+            _ran(args, results[-1])
     if args.scenario == "all":
+        from .reporting.report import write_summary
         summary = write_summary(results, args.out)
         print(f"\nsummary written to {summary}\n")
         print(summary.read_text(encoding="utf-8").split("![")[0])
     return 1 if any(r.error is not None for r in results) else 0
+
+
+def _ran(args, result):
+    """Print the line of a finished run (and write its animation when asked)."""
+    m = result.metrics
+    if m["rms_tracking_error"] is None:
+        print(f"{result.scenario:16} {m['status']:10} (nothing recorded) -> {result.folder}")
+    else:
+        pacing = ""
+        if "missed_deadlines" in m:
+            pacing = (f"; paced x{m['real_time_factor_target']:g}: {m['missed_deadlines']} of "
+                      f"{m['deadlines']} deadlines missed, lateness max "
+                      f"{m['lateness_max'] * 1e3:.2f} ms")
+        print(f"{result.scenario:16} {m['status']:10} RMS e = {m['rms_tracking_error']:.4f} m, "
+              f"max e = {m['max_tracking_error']:.4f} m, {m['wall_time']:.1f} s wall "
+              f"(real-time factor {m['real_time_factor']:.1f}{pacing}) -> {result.folder}",
+              flush=True)
+    if result.error is not None:
+        print(f"cosim: {result.scenario}: {result.error}", file=sys.stderr)
+    if args.animate:
+        from .reporting.animation import animate
+        print(f"  animation {animate(result.folder / 'results.csv', result.folder / 'arm.gif')}")
 
 
 def _animate(args) -> int:
@@ -119,6 +152,8 @@ def _animate(args) -> int:
 
 def _run_on_dask(args, package, tasks, outputs, step=None) -> list[dict]:
     """Run ``tasks`` of a sweep or study on Dask into ``args.out``; every row of its runs.csv."""
+    from .master.scenario import claim_output
+    from .sweeps.sweep import run_sweep
     if args.workers is not None and args.workers < 1:
         raise ConfigurationError(f"--workers {args.workers}: must be >= 1")
     claim_output(args.out, outputs, force=True)  # writable; runs.csv is resumed
@@ -126,6 +161,9 @@ def _run_on_dask(args, package, tasks, outputs, step=None) -> list[dict]:
 
 
 def _sweep(args) -> int:
+    from .ssp_io.package import list_scenarios
+    from .sweeps.sweep import parse_vary, sweep_tasks
+    from .sweeps.sweep_report import write_sweep_summary
     package = _package(args)
     known = [s.id for s in list_scenarios(package)]
     scenarios = [s.strip() for s in args.scenarios.split(",") if s.strip()]
@@ -152,6 +190,7 @@ def _study(args) -> int:
 
 
 def _simulate(args) -> int:
+    from .master.standalone import parse_assignments, simulate_alone
     fmu = _built_fmu(args)
     result, wall_time = simulate_alone(fmu, args.stop_time, args.step,
                                        parse_assignments(args.set), args.out)
@@ -253,6 +292,14 @@ def make_parser() -> argparse.ArgumentParser:
                      help="write every N-th communication point to results.csv (metrics use all)")
     run.add_argument("--force", action="store_true",
                      help="replace the results of an earlier run in OUT (otherwise refused)")
+    run.add_argument("--workers", type=int, default=None,
+                     help="with 'all': scenarios run at once, each in a worker process (default: "
+                          "one per core; 1 runs them one after another in this process)")
+    run.add_argument("--real-time", type=float, nargs="?", const=1.0, default=None,
+                     metavar="FACTOR",
+                     help="pace the run so that simulated time advances FACTOR times as fast as "
+                          "the wall clock (FACTOR 1 when omitted); metrics.json gains the "
+                          "deadline statistics (see README)")
     run.add_argument("--animate", action="store_true",
                      help="also write OUT/<scenario>/arm.gif (see 'cosim animate'; needs every "
                           "point in results.csv)")

@@ -5,6 +5,11 @@ from __future__ import annotations
 STATUS_NAMES = {0: "OK", 1: "Warning", 2: "Discard", 3: "Error", 4: "Fatal", 5: "Pending"}
 
 
+class StandaloneRunError(RuntimeError):
+    """An FMU run alone (``cosim simulate``) failed; the message holds the call, its status
+    and the FMU's own log."""
+
+
 class CosimError(RuntimeError):
     """Base class of the master's errors."""
 
@@ -32,6 +37,9 @@ class FmuCallError(CosimError):
         if self.messages:
             text += "".join(f"\n  {m}" for m in self.messages[-10:])
         super().__init__(text)
+
+    def __reduce__(self):  # pickled by its fields (a run in a worker process reports it)
+        return type(self), (self.instance, self.call, self.time, self.status, self.messages)
 
 
 class FmuDiscard(FmuCallError):

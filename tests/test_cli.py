@@ -65,3 +65,49 @@ def test_help_lists_options_with_defaults():
     result = subprocess.run([sys.executable, "-m", "flexible_robot_cosim.orchestrator", "simulate", "--help"],
                             capture_output=True, text=True, check=True)
     assert "--stop-time" in result.stdout and "default: 10.0" in result.stdout
+
+
+def _modules_after(argv) -> set:
+    """Top-level packages imported by ``cosim ARGV`` in a fresh interpreter."""
+    script = ("import sys\nfrom flexible_robot_cosim.orchestrator.cli import main\n"
+              "try:\n    main(sys.argv[1:])\nexcept SystemExit:\n    pass\n"
+              "print(' '.join(sorted({m.split('.')[0] for m in sys.modules})))")
+    done = subprocess.run([sys.executable, "-c", script, *argv], capture_output=True, text=True,
+                          check=True)
+    return set(done.stdout.split())
+
+
+HEAVY = {"matplotlib", "scipy", "dask", "distributed", "skfuzzy", "tqdm", "pythonfmu"}
+
+
+def test_help_list_and_describe_import_only_what_they_need(build_dir, ssp_package):
+    assert not _modules_after(["--help"]) & (HEAVY | {"fmpy", "numpy", "lxml"})
+    listed = _modules_after(["list", "--ssp", str(ssp_package)])
+    assert "lxml" in listed and not listed & (HEAVY | {"fmpy", "numpy"})
+    described = _modules_after(["describe", "Estimator", "--build-dir", str(build_dir)])
+    assert "fmpy" in described and not described & HEAVY
+
+
+@pytest.mark.parametrize("content, problem", [
+    ({"SystemStructure.ssd": "<x/>"}, "SystemStructure.ssd: not valid SSP 1.0"),
+    ({"a.ssv": "<x/>"}, "holds no SystemStructure.ssd"),
+    (None, "cannot be read as an SSP package"),
+    ("no scenario", "holds no scenario"),
+])
+def test_list_refuses_a_package_it_cannot_read(ssp_package, tmp_path, capsys, content, problem):
+    import zipfile
+    package = tmp_path / "bad.ssp"
+    if content is None:
+        package.write_text("not a zip", encoding="utf-8")
+    elif content == "no scenario":
+        with zipfile.ZipFile(ssp_package) as source, zipfile.ZipFile(package, "w") as target:
+            for name in source.namelist():
+                if not name.endswith(".ssv"):
+                    target.writestr(name, source.read(name))
+    else:
+        with zipfile.ZipFile(package, "w") as target:
+            for name, text in content.items():
+                target.writestr(name, text)
+    assert main(["list", "--ssp", str(package)]) == 2
+    captured = capsys.readouterr()
+    assert captured.out == "" and f"{package}: {problem}" in captured.err

@@ -9,6 +9,7 @@ from __future__ import annotations
 from contextlib import contextmanager
 import signal
 import threading
+import time as clock
 
 from .algorithm import ALGORITHMS, Wiring, initial_exchange
 from ..errors import ConfigurationError
@@ -89,6 +90,9 @@ class Execution:
         self.time = start_time
         #: Set (by SIGINT, or by the caller) to stop at the next communication point.
         self.stop_requested = False
+        #: Wall time [s] of ``initialize`` (instantiation to the end of initialisation) and of
+        #: ``stepping`` (the loop over the communication points, observers included).
+        self.timings = {"initialize": 0.0, "stepping": 0.0}
 
     def initialize(self, parameters: dict):
         """Instantiate, apply ``{instance: {parameter: value}}``, exchange until settled, exit.
@@ -127,11 +131,17 @@ class Execution:
         started = False
         try:
             with _sigint_as_request(self):
+                began = clock.perf_counter()
                 self.initialize(parameters or {})
+                self.timings["initialize"] = clock.perf_counter() - began
                 for observer in self.observers:
                     observer.started(self.columns, self.steps)
                 started = True
-                self.status = self._loop()
+                began = clock.perf_counter()
+                try:
+                    self.status = self._loop()
+                finally:
+                    self.timings["stepping"] = clock.perf_counter() - began
         except KeyboardInterrupt:  # outside the main thread's handler: still a clean stop
             self.status = INTERRUPTED
         finally:

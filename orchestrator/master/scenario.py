@@ -8,16 +8,16 @@ import math
 from pathlib import Path
 import tempfile
 import time as clock
-import zipfile
 
 from ..errors import ConfigurationError, CosimError, FmuDiscard
 from .execution import COMPLETED, FAILED, INTERRUPTED, Execution
 from .fmu_slave import FmuSlave
+from .real_time import RealTimePacer
 from ..reporting.metrics import compute_metrics
 from ..reporting.observers import CsvRecorder, MemoryRecorder, ProgressBar
 from ..reporting.plots import PLOT_FILES, plot_run
-from ..ssp_io.package import extract_ssp
-from ..ssp_io.system_structure import read_ssd, read_ssv
+from ..ssp_io.package import Scenario, extract_ssp, list_scenarios
+from ..ssp_io.system_structure import read_ssd
 
 DIVERGED = "diverged"
 #: What a run writes into its folder (a rerun refuses to mix with them without ``force``).
@@ -46,24 +46,6 @@ def claim_output(folder: Path, ours, force: bool = False):
     except OSError as error:
         raise ConfigurationError(f"cannot write results to {folder}: "
                                  f"{error.strerror or error}") from None
-
-
-@dataclass(frozen=True)
-class Scenario:
-    """One parameter set (``<id>.ssv`` beside the package's SystemStructure.ssd)."""
-
-    id: str
-    description: str
-    parameters: dict
-
-
-def list_scenarios(package: Path) -> list[Scenario]:
-    """The scenarios packed in ``package``, sorted by id."""
-    with tempfile.TemporaryDirectory() as folder:
-        with zipfile.ZipFile(package) as archive:
-            names = sorted(n for n in archive.namelist() if "/" not in n and n.endswith(".ssv"))
-            archive.extractall(folder, names)
-        return [Scenario(*read_ssv(Path(folder) / name)) for name in names]
 
 
 @dataclass
@@ -101,20 +83,25 @@ def component_parameters(structure, scenario: Scenario, overrides: dict) -> dict
 
 def simulate_scenario(package: Path, scenario_id: str, stop_time: float | None = None,
                       step: float | None = None, algorithm: str = "gauss-seidel",
-                      overrides: dict | None = None, observers=()):
+                      overrides: dict | None = None, observers=(), pacer=None):
     """Run one scenario of ``package`` in memory; returns ``(scenario, metrics, error, recorder)``.
 
     ``metrics`` holds MODEL.md §6's keys with ``status`` (``completed``, ``diverged``,
     ``failed`` or ``interrupted``) and, when not completed, ``status_time`` and ``error``;
-    non-finite numbers are None.  ``observers`` are told of every point beside the memory
-    recorder.  Bad input raises :class:`ConfigurationError` before any step.
+    non-finite numbers are None; ``timings`` holds the wall time [s] of loading the FMUs,
+    initialising and stepping.  ``observers`` are told of every point beside the memory
+    recorder.  ``pacer`` (a :class:`.real_time.RealTimePacer`), when given, paces the run and
+    its deadline statistics join the metrics.  Bad input raises :class:`ConfigurationError`
+    before any step.
     """
     scenarios = {s.id: s for s in list_scenarios(package)}
     if scenario_id not in scenarios:
         raise ConfigurationError(f"unknown scenario {scenario_id!r}; known: {', '.join(scenarios)}")
     scenario = scenarios[scenario_id]
     memory = MemoryRecorder()
+    paced = [] if pacer is None else [pacer]
     with tempfile.TemporaryDirectory(prefix="cosim_") as unpacked:
+        began = clock.perf_counter()
         ssd = extract_ssp(package, Path(unpacked))
         structure = read_ssd(ssd)
         parameters = component_parameters(structure, scenario, overrides or {})
@@ -123,9 +110,10 @@ def simulate_scenario(package: Path, scenario_id: str, stop_time: float | None =
         execution = Execution(slaves, structure.connections, structure.start_time,
                               stop_time if stop_time is not None else structure.stop_time,
                               step if step is not None else structure.step_size,
-                              algorithm, [memory, *observers])
+                              algorithm, [memory, *paced, *observers])
         error = None
         started = clock.perf_counter()
+        load_time = started - began
         try:
             execution.run(parameters)
         except ConfigurationError:
@@ -138,6 +126,9 @@ def simulate_scenario(package: Path, scenario_id: str, stop_time: float | None =
         status = DIVERGED if isinstance(error, FmuDiscard) else FAILED
     metrics = compute_metrics(memory, wall_time)
     metrics.update(status=status, scenario=scenario_id, algorithm=algorithm)
+    if pacer is not None:
+        metrics.update(pacer.statistics())
+    metrics["timings"] = {"load": load_time, **execution.timings}
     if status != COMPLETED:
         metrics["status_time"] = execution.time
         if error is not None:
@@ -150,7 +141,8 @@ def simulate_scenario(package: Path, scenario_id: str, stop_time: float | None =
 def run_scenario(package: Path, scenario_id: str, out: Path, stop_time: float | None = None,
                  step: float | None = None, algorithm: str = "gauss-seidel",
                  overrides: dict | None = None, csv_every: int = 1,
-                 progress: bool | None = None, force: bool = False) -> RunResult:
+                 progress: bool | None = None, force: bool = False,
+                 real_time: float | None = None, observers=()) -> RunResult:
     """Run one scenario of ``package`` and write ``out/<id>/``: results.csv, metrics.json, plots.
 
     Parameters
@@ -173,6 +165,11 @@ def run_scenario(package: Path, scenario_id: str, out: Path, stop_time: float | 
         Show a progress bar (default: when the terminal is interactive).
     force : bool
         Replace the results of an earlier run in ``out/<scenario_id>/``.
+    real_time : float, optional
+        Pace the run so that simulated time advances ``real_time`` times as fast as the wall
+        clock (see :mod:`.real_time`); the metrics gain the deadline statistics.
+    observers : sequence, optional
+        Told of every point besides the recorders (a progress display of several runs).
 
     Returns
     -------
@@ -191,15 +188,20 @@ def run_scenario(package: Path, scenario_id: str, out: Path, stop_time: float | 
     """
     folder = Path(out) / scenario_id
     claim_output(folder, RESULT_FILES, force)
+    pacer = None if real_time is None else RealTimePacer(real_time)
     observers = [CsvRecorder(folder / "results.csv", every=csv_every),
-                 ProgressBar(scenario_id, disable=None if progress is None else not progress)]
+                 ProgressBar(scenario_id, disable=None if progress is None else not progress,
+                             live=None if pacer is None else pacer.live), *observers]
     scenario, metrics, error, memory = simulate_scenario(package, scenario_id, stop_time, step,
-                                                         algorithm, overrides, observers)
-    (folder / "metrics.json").write_text(json.dumps(metrics, indent=2, allow_nan=False) + "\n",
-                                         encoding="utf-8")
-    files = [f for f in (folder / "results.csv", folder / "metrics.json") if f.exists()]
+                                                         algorithm, overrides, observers, pacer)
+    began = clock.perf_counter()
+    files = [folder / "results.csv"] if (folder / "results.csv").exists() else []
     if len(memory.table) > 1:
         files += plot_run(memory, folder, f"{scenario_id}: {scenario.description}")
+    metrics["timings"]["report"] = clock.perf_counter() - began  # metrics, plots, metrics.json
+    (folder / "metrics.json").write_text(json.dumps(metrics, indent=2, allow_nan=False) + "\n",
+                                         encoding="utf-8")
+    files.insert(1 if files and files[0].name == "results.csv" else 0, folder / "metrics.json")
     result = RunResult(scenario_id, folder, metrics, error, files, memory, scenario.description)
     if metrics["status"] == INTERRUPTED:
         raise KeyboardInterrupt

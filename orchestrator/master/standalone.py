@@ -9,12 +9,10 @@ import fmpy
 from fmpy.fmi1 import FMICallException
 from fmpy.util import write_csv
 
+from ..errors import StandaloneRunError
+
 #: FMI status codes from fmi2Warning up, which the FMU's logger messages are kept for.
 _WARNING = 1
-
-
-class StandaloneRunError(RuntimeError):
-    """An FMU call failed; the message holds the call, its status and the FMU's own log."""
 
 
 def parse_assignments(assignments) -> dict[str, float | int | bool]:

@@ -9,9 +9,13 @@ from __future__ import annotations
 
 import csv
 from pathlib import Path
+import subprocess
+import sys
 
 import numpy as np
 from tqdm import tqdm
+
+from .csv_process import format_rows
 
 
 def _fill_row(row, time, values):
@@ -58,24 +62,37 @@ class MemoryRecorder:
 
 
 class CsvRecorder:
-    """Streams every ``every``-th point to a CSV file, flushing each ``flush_rows`` rows.
+    """Streams every ``every``-th point to a CSV file, through a formatting process.
 
-    The file is complete up to the last flushed point at any moment, and up to the last
-    point when the run ends, however it ends.
+    The header is written here; the rows go in blocks of ``flush_rows`` as raw float64 to a
+    :mod:`.csv_process` child, which formats them on another core (each value's shortest
+    round-trip ``repr``) and appends them.  The file is complete up to the last block at any
+    moment, and up to the last point once :meth:`finished` returns, however the run ends.
+    Where no child can be started, the rows are formatted here.
     """
 
-    def __init__(self, path: Path, every: int = 1, flush_rows: int = 1000):
+    def __init__(self, path: Path, every: int = 1, flush_rows: int = 100):
         self.path, self.every, self.flush_rows = Path(path), every, flush_rows
         self._file = None
+        self._writer = None
         self._block = None
         self._rows = 0
 
     def started(self, columns, steps):
         self.path.parent.mkdir(parents=True, exist_ok=True)
-        self._file = open(self.path, "w", newline="", encoding="utf-8")
-        csv.writer(self._file).writerow(["time", *columns])
+        with open(self.path, "w", newline="", encoding="utf-8") as header:
+            csv.writer(header).writerow(["time", *columns])
         self._block = np.empty((self.flush_rows, len(columns) + 1))
         self._rows = 0
+        try:
+            self._writer = subprocess.Popen(
+                [sys.executable, "-I", str(Path(__file__).with_name("csv_process.py")),
+                 str(self.path), str(len(columns) + 1)],
+                stdin=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True)
+            _widen_pipe(self._writer.stdin)
+        except OSError:
+            self._writer = None
+            self._file = open(self.path, "a", newline="", encoding="utf-8")
 
     def step_complete(self, step, time, values):
         if step % self.every:
@@ -86,25 +103,61 @@ class CsvRecorder:
             self._flush()
 
     def _flush(self):
-        """Write the buffered rows (shortest round-trip repr of each value) and flush."""
-        lines = [",".join(map(repr, row)) for row in self._block[:self._rows].tolist()]
-        if lines:
-            self._file.write("\n".join(lines) + "\n")
-        self._rows = 0
-        self._file.flush()
+        rows, self._rows = self._block[:self._rows], 0
+        if not len(rows):
+            return
+        if self._writer is not None:
+            self._writer.stdin.write(rows.tobytes())
+            self._writer.stdin.flush()
+        else:
+            self._file.write(format_rows(rows.ravel().tolist(), rows.shape[1]))
+            self._file.flush()
 
     def finished(self, status):
-        if self._file is not None:
+        """Write the last rows and wait for the writing process.
+
+        Raises
+        ------
+        OSError
+            If the writing process failed (with its message).
+        """
+        if self._writer is None and self._file is None:
+            return
+        try:
             self._flush()
-            self._file.close()
-            self._file = None
+        finally:
+            if self._writer is not None:
+                writer, self._writer = self._writer, None
+                try:
+                    writer.stdin.close()
+                except BrokenPipeError:
+                    pass
+                error = writer.stderr.read().decode("utf-8", "replace").strip()
+                if writer.wait() != 0:
+                    raise OSError(f"writing {self.path} failed: {error}")
+            else:
+                self._file.close()
+                self._file = None
+
+
+def _widen_pipe(stream, size: int = 1 << 20):
+    """Let the pipe hold up to ``size`` bytes (Linux; where refused, the default 64 kB)."""
+    try:
+        import fcntl
+        fcntl.fcntl(stream.fileno(), getattr(fcntl, "F_SETPIPE_SZ", 1031), size)
+    except (ImportError, OSError):
+        pass
 
 
 class ProgressBar:
-    """A tqdm bar on the terminal (on stderr), updated every ``every`` steps."""
+    """A tqdm bar on the terminal (on stderr), updated every ``every`` steps.
 
-    def __init__(self, description: str, every: int = 500, disable: bool | None = None):
-        self.description, self.every, self.disable = description, every, disable
+    ``live``, when given, returns a dict shown after the bar (the real-time pacer's lateness).
+    """
+
+    def __init__(self, description: str, every: int = 500, disable: bool | None = None,
+                 live=None):
+        self.description, self.every, self.disable, self.live = description, every, disable, live
         self._bar = None
 
     def started(self, columns, steps):
@@ -113,6 +166,8 @@ class ProgressBar:
 
     def step_complete(self, step, time, values):
         if step and step % self.every == 0:
+            if self.live is not None:
+                self._bar.set_postfix(self.live(), refresh=False)
             self._bar.update(self.every)
 
     def finished(self, status):

@@ -5,6 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import matplotlib
+import numpy as np
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402  (the backend must be chosen first)
@@ -14,12 +15,45 @@ from .metrics import DEFLECTIONS, REFERENCE, TIP, TORQUES, tracking_error  # noq
 
 #: The files :func:`plot_run` writes.
 PLOT_FILES = ("path.png", "tracking_error.png", "deflections.png", "torques.png", "adaptation.png")
+#: At most about this many points of a tip path are drawn (a 42 s run at 1 ms: every 5th,
+#: still 200 points a second, a hundred per period of the arm's first mode, 2 Hz).
+PATH_POINTS = 10_000
+#: Buckets of a time series drawn: over twice the plots' width in pixels (7 in at 110 dpi).
+ENVELOPE_BUCKETS = 2000
+
+
+def envelope(time: np.ndarray, values: np.ndarray, buckets: int = ENVELOPE_BUCKETS):
+    """The points of a time series that a plot of ``buckets`` columns shows (M4 reduction).
+
+    The series is cut into ``buckets`` runs of equal length; of each run the first, lowest,
+    highest and last points are kept, in time order (and every point of the remainder).  A
+    line through them covers the same pixels as the line through every point, at a fraction
+    of the drawing time; a series of at most ``4 * buckets`` points is returned as it is.
+
+    Returns
+    -------
+    (ndarray, ndarray)
+        Time and values of the kept points.
+    """
+    size = len(time)
+    if size <= 4 * buckets:
+        return time, values
+    length = size // buckets
+    whole = length * buckets
+    runs = values[:whole].reshape(buckets, length)
+    offsets = np.arange(buckets)[:, None] * length
+    picked = np.sort(np.column_stack([np.zeros(buckets, dtype=int), runs.argmin(axis=1),
+                                      runs.argmax(axis=1), np.full(buckets, length - 1)]), axis=1)
+    kept = np.concatenate([(picked + offsets).ravel(), np.arange(whole, size)])
+    return time[kept], values[kept]
 
 
 def _draw_path(axes, recorder, title):
-    axes.plot(recorder.column(REFERENCE[0]), recorder.column(REFERENCE[1]), "k--", lw=1,
-              label="reference")
-    axes.plot(recorder.column(TIP[0]), recorder.column(TIP[1]), "C0", lw=1, label="tip")
+    every = max(1, len(recorder.table) // PATH_POINTS)
+    axes.plot(recorder.column(REFERENCE[0])[::every], recorder.column(REFERENCE[1])[::every],
+              "k--", lw=1, label="reference")
+    axes.plot(recorder.column(TIP[0])[::every], recorder.column(TIP[1])[::every], "C0", lw=1,
+              label="tip")
     axes.set_aspect("equal")
     axes.set_xlabel("x [m]")
     axes.set_ylabel("y [m]")
@@ -27,8 +61,16 @@ def _draw_path(axes, recorder, title):
     axes.legend(fontsize=7, loc="center")
 
 
+#: Fixed margins (fractions of the figure) of each figure size: ``tight_layout`` would find
+#: about the same at a third of a run's plotting time.
+_MARGINS = {(5.5, 5.5): dict(left=0.15, right=0.97, bottom=0.09, top=0.94),
+            (7, 3): dict(left=0.12, right=0.98, bottom=0.16, top=0.90),
+            (7, 4): dict(left=0.12, right=0.98, bottom=0.12, top=0.93, hspace=0.12),
+            (9, 9): dict(left=0.08, right=0.98, bottom=0.06, top=0.96, wspace=0.25, hspace=0.2)}
+
+
 def _save(figure, path: Path) -> Path:
-    figure.tight_layout()
+    figure.subplots_adjust(**_MARGINS[tuple(figure.get_size_inches().round(2))])
     figure.savefig(path, dpi=110)
     plt.close(figure)
     return path
@@ -50,7 +92,7 @@ def plot_run(recorder, folder: Path, title: str) -> list[Path]:
     for name, label, curves in series:
         figure, axes = plt.subplots(figsize=(7, 3))
         for curve_label, values in curves:
-            axes.plot(time, values, lw=0.8, label=curve_label)
+            axes.plot(*envelope(time, values), lw=0.8, label=curve_label)
         axes.set_xlabel("t [s]")
         axes.set_ylabel(label)
         axes.set_title(title, fontsize=9)
@@ -59,9 +101,9 @@ def plot_run(recorder, folder: Path, title: str) -> list[Path]:
         files.append(_save(figure, folder / name))
 
     figure, (top, bottom) = plt.subplots(2, 1, figsize=(7, 4), sharex=True)
-    top.plot(time, recorder.column("controller.lambda"), lw=0.8)
+    top.plot(*envelope(time, recorder.column("controller.lambda")), lw=0.8)
     top.set_ylabel("FLS λ")
-    bottom.plot(time, recorder.column("estimator.alpha"), lw=0.8, color="C1")
+    bottom.plot(*envelope(time, recorder.column("estimator.alpha")), lw=0.8, color="C1")
     bottom.set_ylabel("FLAEKF α")
     bottom.set_xlabel("t [s]")
     top.set_title(title, fontsize=9)

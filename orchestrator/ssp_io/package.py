@@ -6,11 +6,14 @@ Layout of the package: ``SystemStructure.ssd`` at the root, the FMUs under ``res
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 import importlib.resources
+import os
 from pathlib import Path
+import tempfile
 import zipfile
 
-from .system_structure import SystemStructureError, read_ssd
+from .system_structure import SystemStructureError, read_ssd, read_ssv
 
 #: The system structure and scenarios shipped with the project (package data).
 SOURCE_FOLDER = Path(str(importlib.resources.files("flexible_robot_cosim.ssp")))
@@ -45,3 +48,44 @@ def extract_ssp(package: Path, folder: Path) -> Path:
     with zipfile.ZipFile(package) as archive:
         archive.extractall(folder)
     return folder / "SystemStructure.ssd"
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """One parameter set (``<id>.ssv`` beside the package's SystemStructure.ssd)."""
+
+    id: str
+    description: str
+    parameters: dict
+
+
+def list_scenarios(package: Path) -> list[Scenario]:
+    """The scenarios packed in ``package``, sorted by id, after validating its SSD.
+
+    Raises
+    ------
+    SystemStructureError
+        If ``package`` is not a zip archive, its ``SystemStructure.ssd`` is missing or
+        invalid, it holds no scenario, or a scenario's ``.ssv`` is invalid.
+    """
+    try:
+        with zipfile.ZipFile(package) as archive, tempfile.TemporaryDirectory() as folder:
+            names = archive.namelist()
+            if "SystemStructure.ssd" not in names:
+                raise SystemStructureError(f"{package}: holds no SystemStructure.ssd, so it is "
+                                           "not an SSP package")
+            scenarios = sorted(n for n in names if "/" not in n and n.endswith(".ssv"))
+            archive.extractall(folder, ["SystemStructure.ssd", *scenarios])
+            try:
+                read_ssd(Path(folder) / "SystemStructure.ssd")
+                found = [Scenario(*read_ssv(Path(folder) / name)) for name in scenarios]
+            except SystemStructureError as error:  # name the package, not the temporary copy
+                raise SystemStructureError(f"{package}: " + str(error).replace(
+                    str(Path(folder)) + os.sep, "")) from None
+            if not found:
+                raise SystemStructureError(f"{package}: holds no scenario (no <id>.ssv beside "
+                                           "SystemStructure.ssd)")
+            return found
+    except (zipfile.BadZipFile, OSError) as error:
+        raise SystemStructureError(f"{package}: cannot be read as an SSP package: "
+                                   f"{error}") from None

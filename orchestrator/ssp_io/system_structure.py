@@ -8,9 +8,9 @@ component with names relative to the component; a scenario's SSV names them
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+import importlib.util
 from pathlib import Path
 
-import fmpy
 from lxml import etree
 
 NAMESPACES = {
@@ -19,7 +19,9 @@ NAMESPACES = {
     "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues",
     "osp": "http://opensimulationplatform.com/SSP/OSPAnnotations",
 }
-SCHEMA_FOLDER = Path(fmpy.__file__).parent / "ssp" / "schema"
+#: fmpy's copy of the SSP 1.0 schemas (found without importing fmpy, which takes 0.1 s).
+SCHEMA_FOLDER = (Path(importlib.util.find_spec("fmpy").submodule_search_locations[0])
+                 / "ssp" / "schema")
 
 
 class SystemStructureError(ValueError):

@@ -164,12 +164,12 @@ def test_a_second_run_into_the_same_folder_needs_force(ssp_package, tmp_path, ca
 
 def test_an_internal_error_is_one_paragraph_and_debug_shows_the_traceback(ssp_package,
                                                                            monkeypatch, capsys):
-    import flexible_robot_cosim.orchestrator.cli as cli
+    import flexible_robot_cosim.orchestrator.ssp_io.package as package
 
     def broken(package):
         raise KeyError("surprise")
 
-    monkeypatch.setattr(cli, "list_scenarios", broken)
+    monkeypatch.setattr(package, "list_scenarios", broken)
     assert main(["list", "--ssp", str(ssp_package)]) == 1
     error = capsys.readouterr().err
     assert "internal error: KeyError: 'surprise'" in error and "Traceback" not in error
