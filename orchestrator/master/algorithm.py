@@ -141,8 +141,8 @@ class Jacobi:
     def exchange(self):
         slaves, feeds = self.wiring.slaves, self.wiring.feeds
         latest = self.latest
-        for index, slave in enumerate(slaves):
-            latest[index] = list(slave.get_outputs())
+        for index, slave in enumerate(slaves):  # no copies: nothing is read again before
+            latest[index] = slave.get_outputs()  # the inputs are set and the slaves step
         for index, slave in enumerate(slaves):
             if feeds[index]:
                 _fill(slave.inputs, feeds[index], latest)

@@ -10,6 +10,7 @@ scenario at its next communication point, with its results written, and starts n
 from __future__ import annotations
 
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
 from contextlib import contextmanager
 import multiprocessing
 import os
@@ -18,6 +19,8 @@ import signal
 import threading
 
 from tqdm import tqdm
+
+from ..errors import CosimError
 
 #: Communication points between two progress reports of a worker.
 REPORT_EVERY = 500
@@ -63,6 +66,8 @@ def _start_worker(reports, stop):
 
 def _run_in_worker(package, scenario_id, out, options):
     from .scenario import run_scenario  # here, not in the parent: its workers start at once
+    if _worker["stop"].is_set():
+        return None  # queued before the stop request (the pool queues one beyond its workers)
     progress = _QueueProgress(scenario_id, _worker["reports"], _worker["stop"])
     try:
         return run_scenario(package, scenario_id, out, progress=False, force=True,
@@ -141,6 +146,11 @@ def run_concurrently(package, scenario_ids, out, workers: int, on_result=None,
                     except ValueError as error:  # bad input: report the first, stop the rest
                         failure = failure or error
                         stop.set()
+                        continue
+                    except BrokenProcessPool:
+                        raise CosimError(f"{scenario_id}: its worker process ended abruptly "
+                                         "(run it alone to see why)") from None
+                    if result is None:  # not started: the stop came first
                         continue
                     if isinstance(result, str):
                         interrupted.append(result)

@@ -6,8 +6,9 @@ calls (:class:`_Fmi2Calls`, :class:`_Fmi3Calls`), so both run the same algorithm
 Value references are resolved once and the input and output values live in preallocated
 ctypes arrays: one ``fmi2GetReal`` for all outputs and one ``fmi2SetReal`` per input group
 per communication step.  In that hot path (``fmi2SetReal``, ``fmi2GetReal``, ``fmi2DoStep``)
-the functions fmpy loaded and typed are called directly and their status checked here:
-fmpy's generic call wrapper costs about 3 µs a call, which is more than a tenth of a run.  pythonfmu FMUs send their log only when logging is on, so the
+the functions fmpy loaded and typed are called directly, without releasing the GIL
+(:func:`holding_gil`), and their status checked here: fmpy's generic call wrapper costs
+about 3 µs a call, which is more than a tenth of a run.  pythonfmu FMUs send their log only when logging is on, so the
 instance is created with logging on and the messages of status Warning and above are kept.
 """
 
@@ -57,6 +58,39 @@ def typed_accessor(slave, kind: str, variable_type: str):
 _REAL_TYPES, _INTEGER_TYPES = ("Real", "Float64"), ("Integer", "Int32")
 
 
+def runs_python_in_caller_thread(description) -> bool:
+    """Whether the FMU was made by PythonFMU or PythonFMU3: its calls run Python code in the
+    calling thread, under the GIL they take."""
+    return (description.generationTool or "").startswith(("PythonFMU ", "PythonFMU3 "))
+
+
+def holding_gil(library, names) -> list:
+    """The functions ``names`` of fmpy's ``library`` (its ``CDLL``, with fmpy's argument and
+    result types), called *without releasing the GIL*.
+
+    ctypes releases the GIL around every call into a ``CDLL``; a pythonfmu FMU takes it back at
+    once to run its Python, so a call costs a release and a re-acquisition for nothing (about
+    7 µs of a 1 ms step of the four FMUs: ``benchmarks/master_floor.py``).  Through a ``PyDLL``
+    of the same handle the GIL stays held (pythonfmu's ``PyGILState_Ensure`` is re-entrant).
+    Only for FMUs that run Python in the calling thread
+    (:func:`runs_python_in_caller_thread`): an FMU calling Python from threads of its own
+    (fmucontainer's system FMU holding pythonfmu FMUs crashes so) needs the GIL released.
+    """
+    held = ctypes.PyDLL(library._name, handle=library._handle)
+    functions = []
+    for name in names:
+        loaded, function = getattr(library, name), getattr(held, name)
+        function.argtypes, function.restype = loaded.argtypes, loaded.restype
+        functions.append(function)
+    return functions
+
+
+def _fmi_functions(library, names, hold_gil: bool) -> list:
+    if hold_gil:
+        return holding_gil(library, names)
+    return [getattr(library, name) for name in names]
+
+
 class _Fmi2Calls:
     """What is FMI 2.0 in driving an instance."""
 
@@ -65,6 +99,7 @@ class _Fmi2Calls:
     value_reference = fmi2ValueReference
 
     def __init__(self, description, folder, name):
+        self.hold_gil = runs_python_in_caller_thread(description)
         self.slave = FMU2Slave(guid=description.guid, unzipDirectory=folder,
                                modelIdentifier=description.coSimulation.modelIdentifier,
                                instanceName=name)
@@ -72,11 +107,12 @@ class _Fmi2Calls:
     def instantiate(self, on_message):
         self._callbacks = logging_callbacks(on_message)
         self.slave.instantiate(callbacks=self._callbacks, loggingOn=True)
-        library, component = self.slave.dll, self.slave.component
-        self.set_real = partial(library.fmi2SetReal, component)  # (vr, n, values)
-        self.get_real = partial(library.fmi2GetReal, component)
-        step = partial(library.fmi2DoStep, component)
-        self.do_step = lambda t, h: step(t, h, fmi2True)
+        set_real, get_real, do_step = _fmi_functions(
+            self.slave.dll, ("fmi2SetReal", "fmi2GetReal", "fmi2DoStep"), self.hold_gil)
+        component = self.slave.component
+        self.set_real = partial(set_real, component)  # (vr, n, values)
+        self.get_real = partial(get_real, component)
+        self.do_step = lambda t, h: do_step(component, t, h, fmi2True)
 
     def setup(self, start_time, stop_time):
         self.slave.setupExperiment(startTime=start_time, stopTime=stop_time)
@@ -93,6 +129,7 @@ class _Fmi3Calls:
     value_reference = fmi2ValueReference  # fmi3ValueReference is the same unsigned int
 
     def __init__(self, description, folder, name):
+        self.hold_gil = runs_python_in_caller_thread(description)
         self.slave = FMU3Slave(guid=description.instantiationToken, unzipDirectory=folder,
                                modelIdentifier=description.coSimulation.modelIdentifier,
                                instanceName=name)
@@ -104,9 +141,9 @@ class _Fmi3Calls:
                        (message or b"").decode("utf-8", "replace"))
 
         self.slave.instantiate(loggingOn=True, logMessage=log_message)
-        library, instance = self.slave.dll, self.slave.component
-        set_real, get_real = library.fmi3SetFloat64, library.fmi3GetFloat64
-        do_step = library.fmi3DoStep
+        instance = self.slave.component
+        set_real, get_real, do_step = _fmi_functions(
+            self.slave.dll, ("fmi3SetFloat64", "fmi3GetFloat64", "fmi3DoStep"), self.hold_gil)
         # eventHandlingNeeded, terminateSimulation, earlyReturn, lastSuccessfulTime
         returned = (fmi3Boolean(False), fmi3Boolean(False), fmi3Boolean(False), fmi3Float64())
         references = [ctypes.byref(value) for value in returned]

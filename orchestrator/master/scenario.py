@@ -83,22 +83,23 @@ def component_parameters(structure, scenario: Scenario, overrides: dict) -> dict
 
 def simulate_scenario(package: Path, scenario_id: str, stop_time: float | None = None,
                       step: float | None = None, algorithm: str = "gauss-seidel",
-                      overrides: dict | None = None, observers=(), pacer=None):
+                      overrides: dict | None = None, observers=(), pacer=None,
+                      memory: MemoryRecorder | None = None):
     """Run one scenario of ``package`` in memory; returns ``(scenario, metrics, error, recorder)``.
 
     ``metrics`` holds MODEL.md §6's keys with ``status`` (``completed``, ``diverged``,
     ``failed`` or ``interrupted``) and, when not completed, ``status_time`` and ``error``;
     non-finite numbers are None; ``timings`` holds the wall time [s] of loading the FMUs,
     initialising and stepping.  ``observers`` are told of every point beside the memory
-    recorder.  ``pacer`` (a :class:`.real_time.RealTimePacer`), when given, paces the run and
-    its deadline statistics join the metrics.  Bad input raises :class:`ConfigurationError`
-    before any step.
+    recorder (``memory``, a new one by default).  ``pacer`` (a :class:`.real_time.RealTimePacer`),
+    when given, paces the run and its deadline statistics join the metrics.  Bad input raises
+    :class:`ConfigurationError` before any step.
     """
     scenarios = {s.id: s for s in list_scenarios(package)}
     if scenario_id not in scenarios:
         raise ConfigurationError(f"unknown scenario {scenario_id!r}; known: {', '.join(scenarios)}")
     scenario = scenarios[scenario_id]
-    memory = MemoryRecorder()
+    memory = MemoryRecorder() if memory is None else memory
     paced = [] if pacer is None else [pacer]
     with tempfile.TemporaryDirectory(prefix="cosim_") as unpacked:
         began = clock.perf_counter()
@@ -189,11 +190,13 @@ def run_scenario(package: Path, scenario_id: str, out: Path, stop_time: float | 
     folder = Path(out) / scenario_id
     claim_output(folder, RESULT_FILES, force)
     pacer = None if real_time is None else RealTimePacer(real_time)
-    observers = [CsvRecorder(folder / "results.csv", every=csv_every),
+    memory = MemoryRecorder()
+    observers = [CsvRecorder(folder / "results.csv", every=csv_every, source=memory),
                  ProgressBar(scenario_id, disable=None if progress is None else not progress,
                              live=None if pacer is None else pacer.live), *observers]
     scenario, metrics, error, memory = simulate_scenario(package, scenario_id, stop_time, step,
-                                                         algorithm, overrides, observers, pacer)
+                                                         algorithm, overrides, observers, pacer,
+                                                         memory)
     began = clock.perf_counter()
     files = [folder / "results.csv"] if (folder / "results.csv").exists() else []
     if len(memory.table) > 1:

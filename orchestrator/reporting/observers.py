@@ -69,21 +69,28 @@ class CsvRecorder:
     round-trip ``repr``) and appends them.  The file is complete up to the last block at any
     moment, and up to the last point once :meth:`finished` returns, however the run ends.
     Where no child can be started, the rows are formatted here.
+
+    ``source``, a :class:`MemoryRecorder` of every point told of each point before this one,
+    provides the rows instead of a copy of its own.
     """
 
-    def __init__(self, path: Path, every: int = 1, flush_rows: int = 100):
-        self.path, self.every, self.flush_rows = Path(path), every, flush_rows
+    def __init__(self, path: Path, every: int = 1, flush_rows: int = 100,
+                 source: MemoryRecorder | None = None):
+        if source is not None and source.every != 1:
+            raise ValueError("a CsvRecorder's source must record every point")
+        self.path, self.every, self.flush_rows, self.source = Path(path), every, flush_rows, source
         self._file = None
         self._writer = None
         self._block = None
         self._rows = 0
+        self._next = 0  # with a source: the step of the next row to send
 
     def started(self, columns, steps):
         self.path.parent.mkdir(parents=True, exist_ok=True)
         with open(self.path, "w", newline="", encoding="utf-8") as header:
             csv.writer(header).writerow(["time", *columns])
         self._block = np.empty((self.flush_rows, len(columns) + 1))
-        self._rows = 0
+        self._rows = self._next = 0
         try:
             self._writer = subprocess.Popen(
                 [sys.executable, "-I", str(Path(__file__).with_name("csv_process.py")),
@@ -97,13 +104,19 @@ class CsvRecorder:
     def step_complete(self, step, time, values):
         if step % self.every:
             return
-        _fill_row(self._block[self._rows], time, values)
+        if self.source is None:
+            _fill_row(self._block[self._rows], time, values)
         self._rows += 1
         if self._rows == self.flush_rows:
             self._flush()
 
     def _flush(self):
-        rows, self._rows = self._block[:self._rows], 0
+        if self.source is None:
+            rows = self._block[:self._rows]
+        else:
+            rows = self.source.table[self._next::self.every]
+            self._next += len(rows) * self.every
+        self._rows = 0
         if not len(rows):
             return
         if self._writer is not None:
