@@ -40,6 +40,10 @@ bench: build
 	$(BIN)/python benchmarks/scenario.py
 	$(BIN)/python benchmarks/sweep.py
 	$(BIN)/python benchmarks/fmi3_twins.py
+	$(BIN)/python benchmarks/cli_startup.py
+	$(BIN)/python benchmarks/run_overhead.py
+	$(BIN)/python benchmarks/run_all.py
+	$(BIN)/python benchmarks/master_floor.py
 
 clean:
 	rm -rf build results sweep study .pytest_cache

@@ -1,7 +1,5 @@
 """``python -m flexible_robot_cosim.orchestrator`` is the ``cosim`` command."""
 
-import sys
+from .cli import entry
 
-from .cli import main
-
-sys.exit(main())
+entry()

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import argparse
+import importlib
+import os
 from pathlib import Path
 import sys
 import traceback
@@ -101,8 +103,9 @@ def _run(args) -> int:
         args.workers = default_workers()
     if len(ids) > 1 and args.workers > 1:
         from .master.concurrent_runs import run_concurrently
-        results, interrupted = run_concurrently(package, ids, args.out, args.workers,
-                                                lambda result: _ran(args, result), **options)
+        results, interrupted = run_concurrently(
+            package, ids, args.out, args.workers, lambda result: _ran(args, result),
+            on_start=lambda: importlib.import_module(".reporting.report", __package__), **options)
         for scenario_id in interrupted:
             print(f"{scenario_id:16} interrupted -> {args.out / scenario_id}")
         if interrupted:
@@ -377,6 +380,21 @@ def main(argv=None) -> int:
         _report(args, f"internal error: {type(error).__name__}: {error} "
                       "(run with --debug for the traceback)")
         return 1
+
+
+def entry():
+    """The ``cosim`` command: :func:`main`, then an exit without interpreter finalisation.
+
+    Every result is written, every FMU instance freed and every file closed when
+    :func:`main` returns; what is left is tearing down the modules (0.15 s with numpy, scipy and
+    matplotlib loaded) and pythonfmu's embedded interpreter state, which now and then aborts a
+    process at exit (FMI-NOTES; seen as ``corrupted double-linked list``, exit -6, after a
+    successful run).  So the exit code is returned at once after flushing stdout and stderr.
+    """
+    code = main()
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(code)
 
 
 def _report(args, message: str):

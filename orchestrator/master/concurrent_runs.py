@@ -90,7 +90,7 @@ def _sigint_sets(event):
 
 
 def run_concurrently(package, scenario_ids, out, workers: int, on_result=None,
-                     progress: bool | None = None, **options) -> tuple[list, bool]:
+                     progress: bool | None = None, on_start=None, **options) -> tuple[list, list]:
     """Run ``scenario_ids`` of ``package`` into ``out/<id>/`` on ``workers`` processes.
 
     Parameters
@@ -105,6 +105,9 @@ def run_concurrently(package, scenario_ids, out, workers: int, on_result=None,
         Called with each :class:`.scenario.RunResult` as its run ends.
     progress : bool, optional
         Show the combined bar (default: when the terminal is interactive).
+    on_start : callable, optional
+        Called once the runs are submitted, while the workers start: the caller's own
+        preparations (importing what its summary needs) overlap their start-up.
     **options
         ``stop_time, step, algorithm, overrides, csv_every, real_time`` of ``run_scenario``.
 
@@ -128,6 +131,8 @@ def run_concurrently(package, scenario_ids, out, workers: int, on_result=None,
                                                  initargs=(reports, stop)) as pool:
         pending = {pool.submit(_run_in_worker, package, scenario_id, out, options): scenario_id
                    for scenario_id in scenario_ids}
+        if on_start is not None:
+            on_start()
         bar = tqdm(total=0, desc=f"{len(scenario_ids)} scenarios", unit="step", unit_scale=True,
                    leave=False, disable=None if progress is None else not progress)
         try:
