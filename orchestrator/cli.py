@@ -7,9 +7,10 @@ import importlib
 import os
 from pathlib import Path
 import sys
+import warnings
 import traceback
 
-from .errors import ConfigurationError, CosimError, StandaloneRunError
+from .errors import ConfigurationError, CosimError, OpenInputsWarning, StandaloneRunError
 from .packaging.fmu_build import FMI_VERSIONS, FMU_SOURCES
 
 # Each command imports what it needs when it runs (fmpy, numpy, matplotlib, scipy and dask
@@ -366,7 +367,9 @@ def main(argv=None) -> int:
     """Entry point of ``cosim``; returns the exit code (see ``cosim --help``)."""
     args = make_parser().parse_args(argv)
     try:
-        return args.handler(args)
+        with warnings.catch_warnings():
+            warnings.showwarning = _warning_printer()
+            return args.handler(args)
     except KeyboardInterrupt:
         _report(args, "interrupted: the results so far are kept")
         return 130
@@ -395,6 +398,21 @@ def entry():
     sys.stdout.flush()
     sys.stderr.flush()
     os._exit(code)
+
+
+def _warning_printer():
+    """``warnings.showwarning`` printing the master's warnings as ``cosim: warning: ...`` once
+    each (``run all`` issues one per scenario), others as Python does."""
+    shown, python = set(), warnings.showwarning
+
+    def show(message, category, filename, lineno, file=None, line=None):
+        if not issubclass(category, OpenInputsWarning):
+            return python(message, category, filename, lineno, file, line)
+        if str(message) not in shown:
+            shown.add(str(message))
+            print(f"cosim: warning: {message}", file=sys.stderr, flush=True)
+
+    return show
 
 
 def _report(args, message: str):

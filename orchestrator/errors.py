@@ -68,3 +68,7 @@ class ParametersRefused(FmuFailure, ConfigurationError):
 
 class AlgebraicLoopError(CosimError):
     """Direct-feedthrough connections form a loop: no exchange order exists."""
+
+
+class OpenInputsWarning(UserWarning):
+    """Some inputs of the system are fed by no connection: they keep their start values."""

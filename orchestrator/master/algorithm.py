@@ -15,6 +15,10 @@ tₖ₊₁.  Two orderings:
 * **Jacobi**: all outputs are read first, then all inputs set from them: every feedthrough
   link adds one communication step of delay.
 
+Either way only the inputs some connection feeds are ever set: an input left open keeps the
+start value its FMU declares (or the one set as a parameter before initialisation), under
+both algorithms and in the initial exchange.
+
 A slave is anything with ``name``, ``input_names``, ``output_names``,
 ``output_dependencies`` (output → inputs it depends on, None for all), ``inputs`` (a
 mutable sequence the algorithm fills), ``set_inputs(indices)`` (send those inputs, all
@@ -49,6 +53,14 @@ class Wiring:
     ------
     ConfigurationError
         For a connection naming an unknown connector, or an input fed twice.
+
+    Attributes
+    ----------
+    feeds : list of list
+        Per slave, ``(input index, source slave index, source output index)``.
+    connected : list
+        Per slave, the indices of its fed inputs in ascending order, or None when every input
+        is fed (what ``set_inputs`` takes).
     """
 
     def __init__(self, slaves, connections):
@@ -70,6 +82,16 @@ class Wiring:
             self.feeds[by_name[dst.name]].append(
                 (dst.input_names.index(c.end_connector), by_name[src.name],
                  src.output_names.index(c.start_connector)))
+        self.connected = []
+        for slave, feeds in zip(self.slaves, self.feeds):
+            fed = tuple(sorted(f[0] for f in feeds))
+            self.connected.append(None if len(fed) == len(slave.input_names) else fed)
+
+    def open_inputs(self) -> list[str]:
+        """``instance.input`` of every input no connection feeds, in the system's order."""
+        return [f"{slave.name}.{name}" for slave, feeds in zip(self.slaves, self.feeds)
+                for index, name in enumerate(slave.input_names)
+                if index not in {f[0] for f in feeds}]
 
     def gauss_seidel_order(self) -> list[int]:
         """Slave indices in feedthrough-dependency order (stable: ties keep the SSD order)."""
@@ -139,14 +161,14 @@ class Jacobi:
         self.latest = [None] * len(wiring.slaves)
 
     def exchange(self):
-        slaves, feeds = self.wiring.slaves, self.wiring.feeds
+        slaves, feeds, connected = self.wiring.slaves, self.wiring.feeds, self.wiring.connected
         latest = self.latest
         for index, slave in enumerate(slaves):  # no copies: nothing is read again before
             latest[index] = slave.get_outputs()  # the inputs are set and the slaves step
         for index, slave in enumerate(slaves):
             if feeds[index]:
                 _fill(slave.inputs, feeds[index], latest)
-                slave.set_inputs(None)
+                slave.set_inputs(connected[index])
         return latest
 
 

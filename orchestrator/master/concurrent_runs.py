@@ -3,7 +3,8 @@
 Each scenario runs exactly as it does alone (:func:`.scenario.run_scenario`, in a worker
 process of its own interpreter, FMUs loaded there), so its results are the same bytes.  The
 workers report their progress through a queue; the parent draws one bar over the steps of
-every run and prints each run's line as it ends.  Ctrl-C (SIGINT) stops every running
+every run and prints each run's line as it ends; a warning a run issues (an input left open)
+is issued again in the parent.  Ctrl-C (SIGINT) stops every running
 scenario at its next communication point, with its results written, and starts no other.
 """
 
@@ -17,6 +18,7 @@ import os
 import queue
 import signal
 import threading
+import warnings
 
 from tqdm import tqdm
 
@@ -38,19 +40,19 @@ def default_workers() -> int:
 
 
 class _QueueProgress:
-    """An observer reporting ``(scenario, steps done since the last report)`` to the parent,
-    and ending the run at a communication point once the parent asks the workers to stop."""
+    """An observer reporting the steps done since its last report to the parent, and ending
+    the run at a communication point once the parent asks the workers to stop."""
 
-    def __init__(self, scenario: str, reports, stop):
-        self.scenario, self.reports, self.stop = scenario, reports, stop
+    def __init__(self, reports, stop):
+        self.reports, self.stop = reports, stop
         self._reported = 0
 
     def started(self, columns, steps):
-        self.reports.put((self.scenario, 0, steps))
+        self.reports.put(("progress", 0, steps))
 
     def step_complete(self, step, time, values):
         if step and step % REPORT_EVERY == 0:
-            self.reports.put((self.scenario, step - self._reported, None))
+            self.reports.put(("progress", step - self._reported, None))
             self._reported = step
             if self.stop.is_set():
                 raise KeyboardInterrupt  # Execution.run ends the run cleanly at this point
@@ -63,12 +65,17 @@ def _start_worker(reports, stop):
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent decides when runs stop
     _worker.update(reports=reports, stop=stop)
 
+    def forward(message, category, filename, lineno, file=None, line=None):
+        reports.put(("warning", str(message), category))
+
+    warnings.showwarning = forward
+
 
 def _run_in_worker(package, scenario_id, out, options):
     from .scenario import run_scenario  # here, not in the parent: its workers start at once
     if _worker["stop"].is_set():
         return None  # queued before the stop request (the pool queues one beyond its workers)
-    progress = _QueueProgress(scenario_id, _worker["reports"], _worker["stop"])
+    progress = _QueueProgress(_worker["reports"], _worker["stop"])
     try:
         return run_scenario(package, scenario_id, out, progress=False, force=True,
                             observers=[progress], **options)
@@ -172,13 +179,17 @@ def run_concurrently(package, scenario_ids, out, workers: int, on_result=None,
 
 
 def _drain(reports, bar):
-    """Apply every progress report waiting in the queue to the combined bar."""
+    """Apply every report waiting in the queue: progress to the combined bar, warnings
+    issued again here."""
     while True:
         try:
-            scenario, done, total = reports.get_nowait()
+            kind, value, detail = reports.get_nowait()
         except queue.Empty:
             return
-        if total is not None:
-            bar.total += total
+        if kind == "warning":
+            warnings.warn(value, detail, stacklevel=1)
+            continue
+        if detail is not None:
+            bar.total += detail
             bar.refresh()
-        bar.update(done)
+        bar.update(value)

@@ -10,9 +10,10 @@ from contextlib import contextmanager
 import signal
 import threading
 import time as clock
+import warnings
 
 from .algorithm import ALGORITHMS, Wiring, initial_exchange
-from ..errors import ConfigurationError
+from ..errors import ConfigurationError, OpenInputsWarning
 
 COMPLETED, INTERRUPTED, FAILED = "completed", "interrupted", "failed"
 
@@ -72,6 +73,11 @@ class Execution:
         ``"gauss-seidel"`` or ``"jacobi"``.
     observers : list
         See :mod:`flexible_robot_cosim.orchestrator.reporting.observers`.
+
+    Warns
+    -----
+    OpenInputsWarning
+        Once, on creation, naming every input no connection feeds (each keeps its start value).
     """
 
     def __init__(self, slaves, connections, start_time, stop_time, step,
@@ -81,6 +87,10 @@ class Execution:
                                      f"{', '.join(ALGORITHMS)}")
         self.slaves = list(slaves)
         self.wiring = Wiring(self.slaves, connections)
+        if self.wiring.open_inputs():
+            warnings.warn(OpenInputsWarning(
+                "inputs no connection feeds, kept at their start values: "
+                + ", ".join(self.wiring.open_inputs())), stacklevel=2)
         self.algorithm = ALGORITHMS[algorithm](self.wiring)
         self.start_time, self.stop_time, self.step = start_time, stop_time, step
         self.steps = step_count(start_time, stop_time, step)

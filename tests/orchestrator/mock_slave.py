@@ -20,18 +20,22 @@ class MockSlave:
         Whether every output depends on every input (else on none).
     discard_at : int, optional
         Step index at which ``do_step`` raises :class:`FmuDiscard`.
+    start : dict, optional
+        Start values of inputs (default 0.0): what the slave sees of an input never set.
+        The master's own copy, :attr:`inputs`, starts at 0.0 as the real slave's does.
     """
 
     def __init__(self, name, inputs, outputs, compute, advance=None, feedthrough=True,
-                 state=0.0, discard_at=None, calls=None):
+                 state=0.0, discard_at=None, calls=None, start=None):
         self.name, self.input_names, self.output_names = name, list(inputs), list(outputs)
         self.output_dependencies = {o: (None if feedthrough else frozenset()) for o in outputs}
         self.compute, self.advance = compute, advance or (lambda s, u, t, h: s)
         self.state, self.discard_at = state, discard_at
         self.inputs = [0.0] * len(self.input_names)
-        self._sent = [0.0] * len(self.input_names)
+        self._sent = [(start or {}).get(n, 0.0) for n in self.input_names]
         self.calls = [] if calls is None else calls  # shared across slaves for the global order
         self.step_times, self.parameters, self.closed, self.time = [], {}, False, 0.0
+        self.seen = []  # the inputs as the slave had them at each step
 
     def instantiate(self):
         self.calls.append((self.name, "instantiate"))
@@ -61,6 +65,7 @@ class MockSlave:
         if self.discard_at is not None and len(self.step_times) == self.discard_at:
             raise FmuDiscard(self.name, "fmi2DoStep", time, 2, ["scripted discard"])
         self.step_times.append(time)
+        self.seen.append(list(self._sent))
         self.state = self.advance(self.state, self._sent, time, step)
         self.time = time + step
 

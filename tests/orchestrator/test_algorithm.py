@@ -5,7 +5,7 @@ import pytest
 from flexible_robot_cosim.orchestrator.master.algorithm import (
     GaussSeidel, Wiring, initial_exchange)
 from flexible_robot_cosim.orchestrator.errors import (AlgebraicLoopError, ConfigurationError,
-                                                      FmuDiscard)
+                                                      FmuDiscard, OpenInputsWarning)
 from flexible_robot_cosim.orchestrator.master.execution import (
     COMPLETED, FAILED, Execution, step_count)
 from flexible_robot_cosim.orchestrator.reporting.observers import CsvRecorder, MemoryRecorder
@@ -157,3 +157,30 @@ def test_a_completed_run_reports_completed_and_closes():
     slaves, connections = _chain()
     execution, _ = _run(slaves, connections, "gauss-seidel")
     assert execution.status == COMPLETED and all(s.closed for s in slaves)
+
+
+def _open_input_system():
+    """source → adder.u; adder.v left open with start value 7 (its own, not the master's 0)."""
+    source = _counter()
+    adder = MockSlave("adder", ["u", "v"], ["y"], lambda s, u, t: [u[0] + u[1]],
+                      start={"v": 7.0})
+    return [adder, source], [Connection("source", "y", "adder", "u")]
+
+
+@pytest.mark.parametrize("algorithm", ["gauss-seidel", "jacobi"])
+def test_an_open_input_keeps_its_start_value_and_is_never_set(algorithm):
+    slaves, connections = _open_input_system()
+    with pytest.warns(OpenInputsWarning, match=r"kept at their start values: adder\.v$"):
+        _, memory = _run(slaves, connections, algorithm, steps=6)
+    adder = slaves[0]
+    assert [seen[1] for seen in adder.seen] == [7.0] * 6
+    assert {call[2] for call in adder.calls if call[1] == "set_inputs"} == {(0,)}
+    delay = 0 if algorithm == "gauss-seidel" else 1
+    source = list(memory.column("source.y"))
+    assert list(memory.column("adder.y"))[1 + delay:] == [s + 7.0 for s in source[1:len(source) - delay]]
+
+
+def test_a_fully_connected_system_warns_nothing(recwarn):
+    _run(*_chain(), "jacobi")
+    assert not [w for w in recwarn if issubclass(w.category, OpenInputsWarning)]
+    assert Wiring(*_chain()).open_inputs() == []
