@@ -49,8 +49,10 @@ class _InputReader:
 
 
 @pytest.mark.parametrize("algorithm", ["gauss-seidel", "jacobi"])
-def test_the_fmu_keeps_the_start_value_of_an_open_input(ssp_package, tmp_path, algorithm):
-    package = _without_connection(ssp_package, tmp_path / "open.ssp")
+@pytest.mark.parametrize("package_fixture", ["ssp_package", "ssp_package3"])
+def test_the_fmu_keeps_the_start_value_of_an_open_input(request, tmp_path, algorithm,
+                                                        package_fixture):
+    package = _without_connection(request.getfixturevalue(package_fixture), tmp_path / "open.ssp")
     scenario = next(s for s in list_scenarios(package) if s.id == "lqg-ekf")
     with tempfile.TemporaryDirectory() as folder:
         ssd = extract_ssp(package, Path(folder))
