@@ -23,7 +23,7 @@ run: build
 sweep: build
 	$(BIN)/cosim sweep baseline,lqg-ekf,lqg-flaekf,fls-lqg-ekf,fls-lqg-flaekf,pid --seeds 20 --out sweep
 
-# The study's grid (see orchestrator/sweeps/study.py): 340 runs of 42 s, about 16 minutes on 2 cores.
+# The study's grid (see orchestrator/sweeps/study.py): 440 runs of 42 s, about 21 minutes on 2 cores.
 study: build
 	$(BIN)/cosim study --seeds 10 --out study
 

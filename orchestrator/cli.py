@@ -326,8 +326,9 @@ def make_parser() -> argparse.ArgumentParser:
 
     study = commands.add_parser("study", formatter_class=formatter,
                                 help="where the paper's claims hold: conditions (noise burst, "
-                                     "angle bias, payload mismatch, noise x0.25 and x4, FLS "
-                                     "gain) x scenarios x seeds on Dask, verdicts per condition")
+                                     "angle bias, payload mismatch, noise x0.25 and x4, "
+                                     "actuator torque offset 20 and 60 N.m, FLS gain) x "
+                                     "scenarios x seeds on Dask, verdicts per condition")
     add_dask_options(study)
     study.add_argument("--out", type=Path, default=Path("study"),
                        help="folder of runs.csv (resumed when present), summary.md, claims.png")

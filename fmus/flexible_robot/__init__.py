@@ -3,8 +3,8 @@
 from .dynamics import ArmParameters, FlexibleArm
 from .mode_shape import BETA_1, ModeShape
 from .plant import (OUTPUT_NAMES, FlexibleRobotPlant, InitialState, IntegrationSettings,
-                    NoiseParameters, PlantDivergedError, SensorFaults)
+                    NoiseParameters, PlantDivergedError, SensorFaults, TorqueOffset)
 
 __all__ = ["ArmParameters", "FlexibleArm", "BETA_1", "ModeShape", "OUTPUT_NAMES",
            "FlexibleRobotPlant", "InitialState", "IntegrationSettings", "NoiseParameters", "PlantDivergedError",
-           "SensorFaults"]
+           "SensorFaults", "TorqueOffset"]

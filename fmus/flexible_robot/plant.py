@@ -112,6 +112,35 @@ class SensorFaults:
 
 
 @dataclass(frozen=True)
+class TorqueOffset:
+    """An unmodelled actuator torque, the condition a fading-memory filter is for: a constant
+    torque added to each joint's disturbance over every communication step that starts at or
+    after ``offset_start``.  The estimator's model does not know it; the defaults add nothing.
+
+    Attributes
+    ----------
+    tau_offset1, tau_offset2 : float
+        The constant torques at joints 1 and 2 [N·m] ...
+    offset_start : float
+        ... from this time on [s].
+    """
+
+    tau_offset1: float = parameter(0.0, "N.m", "Constant torque added at joint 1 from "
+                                   "offset_start (unknown to the estimator)")
+    tau_offset2: float = parameter(0.0, "N.m", "Constant torque added at joint 2 from "
+                                   "offset_start (unknown to the estimator)")
+    offset_start: float = parameter(0.0, "s", "Time the torque offsets start")
+
+    def problems(self) -> list[str]:
+        """Return one message per non-finite value (empty when all are finite)."""
+        return finite(self, ("tau_offset1", "tau_offset2", "offset_start"))
+
+    def active(self, time: float) -> bool:
+        """Whether a step starting at ``time`` [s] carries a (non-zero) offset."""
+        return time >= self.offset_start and (self.tau_offset1 != 0.0 or self.tau_offset2 != 0.0)
+
+
+@dataclass(frozen=True)
 class InitialState:
     """Initial state; the default angles put the tip at the square's start corner (6.3, −6.3).
 
@@ -212,17 +241,21 @@ class FlexibleRobotPlant:
         Noise burst and angle biases (none by default).
     start_time : float
         Time of the initial state [s] (the faults are scheduled in time).
+    offset : TorqueOffset
+        A constant torque on the joints from a time on (none by default).
     """
 
     def __init__(self, arm: ArmParameters = ArmParameters(), noise: NoiseParameters = NoiseParameters(),
                  initial_state: InitialState = InitialState(),
                  integration: IntegrationSettings = IntegrationSettings(),
-                 faults: SensorFaults = SensorFaults(), start_time: float = 0.0):
+                 faults: SensorFaults = SensorFaults(), start_time: float = 0.0,
+                 offset: TorqueOffset = TorqueOffset()):
         self.arm = FlexibleArm(arm)
         #: The noise levels (replaced whole when a tunable level changes).
         self.noise = noise
         self.integration = integration
         self.faults = faults
+        self.offset = offset
         #: The time the outputs belong to [s].
         self.time = start_time
         self.state = initial_state.as_state()
@@ -250,6 +283,8 @@ class FlexibleRobotPlant:
         w1, w2 = self._process_noise.draw()
         sigma_w = self.noise.sigma_w * math.sqrt(SIGMA_W_STEP / step_size)
         t1, t2 = tau1 + sigma_w * w1, tau2 + sigma_w * w2
+        if self.offset.active(self.time):
+            t1, t2 = t1 + self.offset.tau_offset1, t2 + self.offset.tau_offset2
         steps = self.integration.steps(step_size)
         h = step_size / steps
         x = self.state

@@ -3,9 +3,9 @@
 from ..shared.fmi_slave_support import SlaveLogic
 from .dynamics import ArmParameters
 from .plant import (FlexibleRobotPlant, InitialState, IntegrationSettings, NoiseParameters,
-                    SensorFaults)
+                    SensorFaults, TorqueOffset)
 
-_PARAMETER_GROUPS = (ArmParameters, NoiseParameters, SensorFaults, InitialState,
+_PARAMETER_GROUPS = (ArmParameters, NoiseParameters, SensorFaults, TorqueOffset, InitialState,
                      IntegrationSettings)
 _OUTPUTS = {
     "theta1": ("rad", "True absolute angle of link 1"),
@@ -42,8 +42,10 @@ class FlexibleRobot(SlaveLogic):
         self.add_outputs(_OUTPUTS, depends_on=())
 
     def build_core(self):
-        arm, noise, faults, initial_state, integration = self.parameter_groups(_PARAMETER_GROUPS)
-        return FlexibleRobotPlant(arm, noise, initial_state, integration, faults, self.time)
+        arm, noise, faults, offset, initial_state, integration = self.parameter_groups(
+            _PARAMETER_GROUPS)
+        return FlexibleRobotPlant(arm, noise, initial_state, integration, faults, self.time,
+                                  offset)
 
     def core_outputs(self):
         return self._core.outputs()

@@ -9,6 +9,9 @@ burst                     measurement-noise burst, factor 5, for 10 s from 10 s
 bias                      both measured angles biased by 5 σθ (0.01 rad) from 10 s
 payload mismatch          plant ``mp`` = 5 kg (the estimator's and controller's ``mp`` 0)
 noise x0.25, noise x4     the plant's σθ and σω scaled (the estimator's assumed R not)
+offset 20, offset 60      an unmodelled actuator torque from 10 s: +20 (+60) N·m at joint 1,
+                          −20 (−60) N·m at joint 2 (the model wrong, the sensors good: what
+                          the FLAEKF's fading memory is for)
 Kn 25, Kn 100             the FLS's normalising gain (nominal Kn = 5), FLS scenarios only
 ========================  ===============================================================
 
@@ -37,6 +40,10 @@ CONDITIONS = {
     "payload mismatch": ({"plant.mp": 5.0}, SCENARIOS),
     "noise x0.25": ({"plant.sigma_theta": 0.5e-3, "plant.sigma_omega": 0.5e-2}, SCENARIOS),
     "noise x4": ({"plant.sigma_theta": 8e-3, "plant.sigma_omega": 8e-2}, SCENARIOS),
+    "offset 20": ({"plant.tau_offset1": 20.0, "plant.tau_offset2": -20.0,
+                   "plant.offset_start": 10.0}, SCENARIOS),
+    "offset 60": ({"plant.tau_offset1": 60.0, "plant.tau_offset2": -60.0,
+                   "plant.offset_start": 10.0}, SCENARIOS),
     "Kn 25": ({"controller.Kn": 25.0}, FLS_SCENARIOS),
     "Kn 100": ({"controller.Kn": 100.0}, FLS_SCENARIOS),
 }

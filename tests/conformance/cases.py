@@ -138,7 +138,8 @@ CASES = [
                         ("substeps", 0), ("L1", float("nan")), ("theta1_0", float("inf")),
                         ("A", 0.0), ("beta", -1.0), ("zeta_s", -0.1), ("seed", -1),
                         ("noise_burst_duration", -1.0), ("noise_burst_factor", -2.0),
-                        ("bias_start", float("nan"))],
+                        ("bias_start", float("nan")), ("tau_offset1", float("inf")),
+                        ("offset_start", float("nan"))],
         variant={"seed": 7},
         seed_parameter="seed",
         run_ender={"inputs": {"tau1": 1e300}, "reason": "the run is over: the step from t = 0 s "

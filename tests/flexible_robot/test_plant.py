@@ -9,8 +9,10 @@ import pytest
 from flexible_robot_cosim.fmus.flexible_robot import (ArmParameters, FlexibleRobotPlant,
                                                       InitialState, IntegrationSettings,
                                                       NoiseParameters, OUTPUT_NAMES,
-                                                      PlantDivergedError, SensorFaults)
+                                                      PlantDivergedError, SensorFaults,
+                                                      TorqueOffset)
 from tests.clean_room.instance import open_instance
+from tests.conformance.independent.arm import ArmModel
 
 from . import independent_model
 
@@ -233,3 +235,65 @@ def test_the_default_faults_leave_every_output_bit_identical():
     np.testing.assert_array_equal(_measured(SensorFaults()), _measured(SensorFaults(
         noise_burst_start=1.0, noise_burst_duration=0.0, noise_burst_factor=7.0,
         theta_bias1=0.0, theta_bias2=0.0, bias_start=0.0)))
+
+
+QUIET = dict(sigma_w=0.0, sigma_theta=0.0, sigma_omega=0.0)
+#: Between communication points, so float time arithmetic cannot move the edge.
+OFFSET_START = 0.1005
+
+
+def _joint1_momentum(states) -> np.ndarray:
+    """p₁ = (M q̇)₁ of each state, with the independent arm's mass matrix."""
+    model = ArmModel()
+    return np.array([(model.mass_and_bias(x[:4], x[4:])[0] @ np.asarray(x[4:]))[0]
+                     for x in states])
+
+
+def test_a_torque_offset_drives_the_cyclic_momentum_as_the_closed_form_says():
+    """No gravity: θ₁ is cyclic, so ṗ₁ = τ₁ exactly; an offset of 20 N·m from t₀ (and one of
+    −60 N·m at joint 2, which p₁ does not see) makes p₁(t) = 20·(t − t₀) after t₀, 0 before."""
+    plant = FlexibleRobotPlant(noise=NoiseParameters(**QUIET), offset=TorqueOffset(
+        tau_offset1=20.0, tau_offset2=-60.0, offset_start=OFFSET_START))
+    states = [plant.state]
+    for k in range(400):
+        plant.step(0.0, 0.0, 1e-3, (k + 1) * 1e-3)
+        states.append(plant.state)
+    times = np.arange(401) * 1e-3
+    first = math.ceil(OFFSET_START / 1e-3) * 1e-3  # the first step carrying the offset
+    expected = 20.0 * np.clip(times - first, 0.0, None)
+    np.testing.assert_allclose(_joint1_momentum(states), expected, rtol=1e-8, atol=1e-10)
+    assert states[-1][5] != 0.0  # joint 2 moved too
+
+
+def test_an_offset_is_the_same_torque_as_one_through_the_input():
+    offset = FlexibleRobotPlant(noise=NoiseParameters(**QUIET),
+                                offset=TorqueOffset(tau_offset1=20.0, tau_offset2=-60.0))
+    driven = FlexibleRobotPlant(noise=NoiseParameters(**QUIET))
+    np.testing.assert_array_equal(_run(offset, 200)["theta1"], _run(driven, 200, (20.0, -60.0))["theta1"])
+    assert offset.state == driven.state
+
+
+def test_an_offset_leaves_every_output_before_its_start_bit_identical():
+    calm = _run(FlexibleRobotPlant(), 300)
+    late = _run(FlexibleRobotPlant(offset=TorqueOffset(tau_offset1=20.0, tau_offset2=-20.0,
+                                                       offset_start=0.2005)), 300)
+    for name in OUTPUT_NAMES:
+        np.testing.assert_array_equal(late[name][:202], calm[name][:202])
+    assert late["theta1"][-1] != calm["theta1"][-1]
+    assert TorqueOffset().problems() == []
+    assert TorqueOffset(tau_offset1=math.nan).problems() == ["tau_offset1 = nan must be finite"]
+
+
+def test_the_fmu_applies_the_offset_from_its_start(built_fmus):
+    names = STATE
+    with open_instance(built_fmus["FlexibleRobot"], "offset") as instance:
+        instance.initialize({**QUIET, "tau_offset1": 20.0, "tau_offset2": -60.0,
+                             "offset_start": OFFSET_START})
+        out_vr = instance.vr(names)
+        rows = [instance.slave.getReal(out_vr)]
+        for k in range(300):
+            instance.slave.doStep(k * 1e-3, 1e-3)
+            rows.append(instance.slave.getReal(out_vr))
+    times = np.arange(301) * 1e-3
+    expected = 20.0 * np.clip(times - math.ceil(OFFSET_START / 1e-3) * 1e-3, 0.0, None)
+    np.testing.assert_allclose(_joint1_momentum(np.array(rows)), expected, rtol=1e-8, atol=1e-10)

@@ -12,11 +12,17 @@ from flexible_robot_cosim.orchestrator.sweeps.study import CONDITIONS, study_tas
 
 def test_the_grid_holds_every_condition_on_common_seeds():
     tasks = study_tasks(3)
-    assert len(tasks) == 3 * (6 * 5 + 2 * 2)
+    assert len(tasks) == 3 * (8 * 5 + 2 * 2)
     assert len({t.key for t in tasks}) == len(tasks)
     bias = next(t for t in tasks if t.condition == "bias")
     assert bias.overrides == {"plant.seed": bias.seed, "plant.theta_bias1": 0.01,
                               "plant.theta_bias2": 0.01, "plant.bias_start": 10.0}
+    for label, torque in (("offset 20", 20.0), ("offset 60", 60.0)):
+        offset = [t for t in tasks if t.condition == label]
+        assert sorted({t.scenario for t in offset}) == sorted(
+            ["lqg-ekf", "lqg-flaekf", "fls-lqg-ekf", "fls-lqg-flaekf", "pid"])
+        assert offset[0].overrides == {"plant.seed": offset[0].seed, "plant.tau_offset1": torque,
+                                       "plant.tau_offset2": -torque, "plant.offset_start": 10.0}
 
 
 def test_a_small_study_end_to_end(ssp_package, tmp_path, capsys):
@@ -25,7 +31,8 @@ def test_a_small_study_end_to_end(ssp_package, tmp_path, capsys):
                  str(ssp_package), "--out", str(out)]) == 0
     with open(out / "runs.csv", newline="", encoding="utf-8") as stream:
         rows = list(csv.DictReader(stream))
-    assert len(rows) == 68 and all(r["status"] == "completed" for r in rows)
+    assert len(rows) == 88 and all(r["status"] == "completed" for r in rows)
+    assert {r["condition"] for r in rows} >= {"offset 20", "offset 60"}
     summary = (out / "summary.md").read_text(encoding="utf-8")
     for label in CONDITIONS:
         assert f"## {label} (" in summary
