@@ -44,6 +44,7 @@ bench: build
 	$(BIN)/python benchmarks/run_overhead.py
 	$(BIN)/python benchmarks/run_all.py
 	$(BIN)/python benchmarks/master_floor.py
+	$(BIN)/python benchmarks/soak.py
 
 clean:
 	rm -rf build results sweep study .pytest_cache

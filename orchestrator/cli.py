@@ -393,9 +393,12 @@ def entry():
     :func:`main` returns; what is left is tearing down the modules (0.15 s with numpy, scipy and
     matplotlib loaded) and pythonfmu's embedded interpreter state, which now and then aborts a
     process at exit (FMI-NOTES; seen as ``corrupted double-linked list``, exit -6, after a
-    successful run).  So the exit code is returned at once after flushing stdout and stderr.
+    successful run).  So the exit code is returned at once after removing the unpacked FMUs
+    and flushing stdout and stderr.
     """
     code = main()
+    if "flexible_robot_cosim.orchestrator.master.extraction" in sys.modules:
+        sys.modules["flexible_robot_cosim.orchestrator.master.extraction"].remove_extractions()
     sys.stdout.flush()
     sys.stderr.flush()
     os._exit(code)

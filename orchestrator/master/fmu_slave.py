@@ -18,6 +18,7 @@ import ctypes
 import difflib
 from functools import partial
 from pathlib import Path
+import sys
 
 import fmpy
 from fmpy.fmi1 import FMICallException
@@ -27,6 +28,7 @@ from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFr
 from fmpy.fmi3 import FMU3Slave, fmi3Boolean, fmi3Float64, fmi3LogMessageCallback
 
 from ..errors import ConfigurationError, FmuDiscard, FmuFailure, ParametersRefused
+from .extraction import extracted
 
 FMI2_WARNING, FMI2_DISCARD, FMI2_ERROR, FMI2_FATAL = 1, 2, 3, 4
 
@@ -168,7 +170,11 @@ class FmuSlave:
     name : str
         Instance name (the SSD component name).
     fmu : Path
-        The FMU file (extracted once per path into a temporary folder by fmpy).
+        The FMU file (unpacked once per process and content: :mod:`.extraction`).
+
+    A pythonfmu instance puts its ``resources/`` folder at the front of ``sys.path`` and
+    nothing takes it out; :meth:`close` removes the entry the instance added, so a process
+    running many instances keeps ``sys.path`` as it was.
     """
 
     def __init__(self, name: str, fmu: Path):
@@ -178,7 +184,7 @@ class FmuSlave:
                                      "from the SSP package")
         try:
             self.description = fmpy.read_model_description(str(fmu))
-            self._folder = fmpy.extract(str(fmu))
+            self._folder = str(extracted(fmu))
         except Exception as error:  # fmpy raises a variety: BadZipFile, ValidationError, KeyError
             raise ConfigurationError(f"component {name}: {Path(fmu).name} is not a readable FMU: "
                                      f"{error}") from None
@@ -194,6 +200,7 @@ class FmuSlave:
         self.log: list[tuple[int, str]] = []  # (status, message), status Warning and above
         self._fatal = False
         self._instantiated = False
+        self._path_entry = None  # what instantiating put at the front of sys.path
         self._initialization_log = 0
         self.time = 0.0
         calls = _Fmi3Calls if self.description.fmiVersion.startswith("3") else _Fmi2Calls
@@ -220,7 +227,12 @@ class FmuSlave:
             if status >= FMI2_FATAL:
                 self._fatal = True
 
-        self._call(f"{self._fmi}Instantiate", lambda: self._calls.instantiate(keep))
+        entries = len(sys.path)
+        try:
+            self._call(f"{self._fmi}Instantiate", lambda: self._calls.instantiate(keep))
+        finally:
+            if len(sys.path) == entries + 1:
+                self._path_entry = sys.path[0]
         self._instantiated = True
         # The functions fmpy loaded and typed, called directly in the hot path.
         self._set_real, self._get_real = self._calls.set_real, self._calls.get_real
@@ -254,16 +266,20 @@ class FmuSlave:
                                     "logged)", self.time, FMI2_ERROR, errors)
 
     def close(self):
-        """Terminate (unless the instance failed fatally) and free; never raises."""
-        if not self._instantiated:
-            return
-        if not self._fatal:
-            try:
-                self._slave.terminate()
-            except FMICallException:
-                pass
-        self._slave.freeInstance()
-        self._instantiated = False
+        """Terminate (unless the instance failed fatally), free, and take the instance's entry
+        out of ``sys.path``; never raises."""
+        if self._instantiated:
+            if not self._fatal:
+                try:
+                    self._slave.terminate()
+                except FMICallException:
+                    pass
+            self._slave.freeInstance()
+            self._instantiated = False
+        if self._path_entry is not None:
+            if self._path_entry in sys.path:
+                sys.path.remove(self._path_entry)
+            self._path_entry = None
 
     # ------------------------------------------------------------------ values
     def set_parameters(self, values: dict):

@@ -25,7 +25,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from .sweep import SweepTask
-from .sweep_report import claims
+from .sweep_report import claims, worker_lines
 
 SCENARIOS = ("lqg-ekf", "lqg-flaekf", "fls-lqg-ekf", "fls-lqg-flaekf", "pid")
 FLS_SCENARIOS = ("fls-lqg-ekf", "fls-lqg-flaekf")
@@ -133,6 +133,7 @@ def write_study_summary(rows, out: Path, seeds: int, stop_time) -> Path:
                   "| claim | test | verdict | mean difference [95 % CI] |", "|---|---|---|---|"]
         lines += [f"| {c} | {t} | {v} | {n} |" for c, t, v, n in found[label]]
         lines.append("")
+    lines += worker_lines(out)
     lines.append(f"![claims]({_claims_figure(found, out).name})")
     path = out / "summary.md"
     path.write_text("\n".join(lines) + "\n", encoding="utf-8")

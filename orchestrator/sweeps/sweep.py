@@ -12,9 +12,11 @@ import csv
 from dataclasses import dataclass
 import hashlib
 import itertools
+import math
 import os
 from pathlib import Path
 import tempfile
+import time
 
 from tqdm import tqdm
 
@@ -81,10 +83,38 @@ def sweep_tasks(scenarios, seeds: int, varied: dict | None = None) -> list[Sweep
 
 
 _PACKAGES: dict[str, Path] = {}
+#: Tasks this worker process has run.
+_TASKS_RUN = [0]
+#: Columns of ``workers.csv``: which worker ran a task, as its how-manieth, its memory after
+#: it [MB] and how long it took [s].
+WORKER_COLUMNS = ("key", "worker", "task_number", "rss_mb", "task_time")
+
+
+def resident_memory_mb() -> float:
+    """This process's resident set size [MB] (Linux ``/proc``; NaN elsewhere)."""
+    try:
+        with open("/proc/self/statm", encoding="ascii") as stream:
+            return int(stream.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 2**20
+    except (OSError, ValueError, IndexError):
+        return math.nan
 
 
 def run_task(package: bytes, task: SweepTask, stop_time=None, step=None) -> dict:
-    """Run one task (in a Dask worker); never raises: a failure is a row with its message."""
+    """Run one task (in a Dask worker); never raises: a failure is a row with its message.
+
+    Besides the row of ``runs.csv`` it returns ``worker`` (the process id), ``task_number``,
+    ``rss_mb`` and ``task_time``: see :data:`WORKER_COLUMNS`.
+    """
+    began = time.perf_counter()
+    _TASKS_RUN[0] += 1
+    row = {"key": task.key, "condition": task.condition, "scenario": task.scenario,
+           "seed": task.seed, **dict(task.varied)}
+    row |= _run_task(package, task, stop_time, step)
+    return row | {"worker": os.getpid(), "task_number": _TASKS_RUN[0],
+                  "rss_mb": resident_memory_mb(), "task_time": time.perf_counter() - began}
+
+
+def _run_task(package: bytes, task: SweepTask, stop_time, step) -> dict:
     digest = hashlib.sha256(package).hexdigest()
     path = _PACKAGES.get(digest)
     if path is None or not path.exists():  # one copy of the package per worker process
@@ -92,23 +122,23 @@ def run_task(package: bytes, task: SweepTask, stop_time=None, step=None) -> dict
         with os.fdopen(handle, "wb") as stream:
             stream.write(package)
         path = _PACKAGES[digest] = Path(name)
-    row = {"key": task.key, "condition": task.condition, "scenario": task.scenario,
-           "seed": task.seed, **dict(task.varied)}
     try:
         _, metrics, _, _ = simulate_scenario(path, task.scenario, stop_time, step,
                                              overrides=task.overrides)
     except Exception as error:  # bad input or a bug: recorded, the other tasks go on
-        return row | {"status": "failed", "error": str(error)}
-    return row | {k: metrics.get(k) for k in (*STATUS_COLUMNS, *METRIC_NAMES)}
+        return {"status": "failed", "error": str(error)}
+    return {k: metrics.get(k) for k in (*STATUS_COLUMNS, *METRIC_NAMES)}
 
 
 class RunsFile:
-    """``runs.csv``: one row per finished run, appended and flushed as runs arrive."""
+    """``runs.csv``: one row per finished run, appended and flushed as runs arrive (or
+    another CSV of rows: ``columns``)."""
 
-    def __init__(self, path: Path, varied_names, conditions: bool = False):
+    def __init__(self, path: Path, varied_names=(), conditions: bool = False, columns=None):
         self.path = path
-        self.columns = ["key", *(["condition"] if conditions else []), "scenario", "seed",
-                        *varied_names, *STATUS_COLUMNS, *METRIC_NAMES]
+        self.columns = list(columns) if columns is not None else [
+            "key", *(["condition"] if conditions else []), "scenario", "seed", *varied_names,
+            *STATUS_COLUMNS, *METRIC_NAMES]
         if path.exists():
             with open(path, newline="", encoding="utf-8") as stream:
                 header = next(csv.reader(stream), None)
@@ -149,6 +179,7 @@ def run_sweep(package: Path, tasks: list, out: Path, stop_time=None, step=None,
 
     varied_names = [name for name, _ in tasks[0].varied] if tasks else []
     runs = RunsFile(out / "runs.csv", varied_names, any(t.condition for t in tasks))
+    workers_file = RunsFile(out / "workers.csv", columns=WORKER_COLUMNS)
     done = runs.finished()
     pending = [t for t in tasks if t.key not in done]
     if pending:
@@ -164,7 +195,9 @@ def run_sweep(package: Path, tasks: list, out: Path, stop_time=None, step=None,
             bar = tqdm(total=len(tasks), initial=len(tasks) - len(pending), desc="sweep",
                        unit="run", disable=None if progress is None else not progress)
             for future in as_completed(futures):
-                runs.append(future.result())
+                row = future.result()
+                runs.append(row)
+                workers_file.append(row)
                 bar.update(1)
             bar.close()
         finally:

@@ -9,6 +9,7 @@ supported* when it lies wholly on the other, and *inconclusive* when it contains
 
 from __future__ import annotations
 
+import csv
 from itertools import combinations
 import math
 from pathlib import Path
@@ -130,6 +131,37 @@ def _box_plots(rows, scenarios, out: Path) -> list[Path]:
     return files
 
 
+def worker_lines(out: Path, window: int = 10) -> list[str]:
+    """The ``## Workers`` section from ``out/workers.csv``: per worker process, its memory
+    and task times at the start and at the end (the medians of its first and last
+    ``window`` tasks), so a worker slowing down or growing over a long sweep shows."""
+    path = out / "workers.csv"
+    if not path.exists():
+        return []
+    with open(path, newline="", encoding="utf-8") as stream:
+        rows = list(csv.DictReader(stream))
+    by_worker = {}
+    for row in rows:
+        by_worker.setdefault(row["worker"], []).append(row)
+    lines = ["## Workers", "",
+             f"Memory (resident set) after a task and the task's wall time, medians of each "
+             f"worker's first and last {window} tasks (`workers.csv` has every task).", "",
+             "| worker (pid) | tasks | memory first [MB] | memory last [MB] | "
+             "task time first [s] | task time last [s] |", "|---|---|---|---|---|---|"]
+    for worker, tasks in by_worker.items():
+        tasks.sort(key=lambda r: int(r["task_number"]))
+        size = min(window, max(1, len(tasks) // 2))
+        first, last = tasks[:size], tasks[-size:]
+
+        def median(subset, column):
+            return float(np.median([float(r[column]) for r in subset]))
+
+        lines.append(f"| {worker} | {len(tasks)} | {median(first, 'rss_mb'):.1f} | "
+                     f"{median(last, 'rss_mb'):.1f} | {median(first, 'task_time'):.3f} | "
+                     f"{median(last, 'task_time'):.3f} |")
+    return lines + [""]
+
+
 def write_sweep_summary(rows, out: Path, varied_names=()) -> Path:
     """Write ``out/summary.md`` (paired comparisons, claims) and ``out/box_<metric>.png``."""
     scenarios = sorted({r["scenario"] for r in rows})
@@ -153,6 +185,7 @@ def write_sweep_summary(rows, out: Path, varied_names=()) -> Path:
             mean, low, high, n = paired_difference(rows, a, b, metric, varied_names)
             lines.append(f"| {metric} | {mean:+.4g} | [{low:+.4g}, {high:+.4g}] | {n} |")
         lines.append("")
+    lines += worker_lines(out)
     lines += [f"![{m}](box_{m}.png)" for m in COMPARED]
     _box_plots(rows, scenarios, out)
     path = out / "summary.md"

@@ -1,6 +1,7 @@
 """Sweeps on a Dask LocalCluster, and the paired statistics."""
 
 
+import numpy as np
 import pytest
 
 pytest.importorskip("dask.distributed", reason="dask[distributed] is not installed")
@@ -34,6 +35,39 @@ def test_a_sweep_gives_the_metrics_of_the_same_runs_done_one_by_one(ssp_package,
     assert seeds == {"1", "2", "3"}
     by_seed = {r["seed"]: r["rms_tracking_error"] for r in rows if r["scenario"] == "baseline"}
     assert len(set(by_seed.values())) == 3  # the seeds give different noise
+    _assert_worker_records(tmp_path, tasks)
+
+
+def _assert_worker_records(out, tasks):
+    """workers.csv: every task with its worker, number, memory and time; the summary's
+    Workers section: one row per worker, its task count and first/last medians."""
+    import csv
+    with open(out / "workers.csv", newline="", encoding="utf-8") as stream:
+        records = list(csv.DictReader(stream))
+    assert sorted(r["key"] for r in records) == sorted(t.key for t in tasks)
+    by_worker = {}
+    for record in records:
+        by_worker.setdefault(record["worker"], []).append(int(record["task_number"]))
+        assert 50.0 < float(record["rss_mb"]) < 4000.0 and float(record["task_time"]) > 0.0
+    assert 1 <= len(by_worker) <= 2
+    for numbers in by_worker.values():
+        assert sorted(numbers) == list(range(1, len(numbers) + 1))  # each counts its own tasks
+    section = write_sweep_summary(list(csv.DictReader(open(out / "runs.csv"))), out).read_text(
+        encoding="utf-8").split("## Workers")[1].split("\n## ")[0]
+    lines = [l for l in section.splitlines() if l.startswith("| ") and not l.startswith("| worker")]
+    assert sorted(l.split(" | ")[0][2:] for l in lines) == sorted(by_worker)
+    for line in lines:
+        cells = line.strip("| ").split(" | ")
+        mine = sorted((r for r in records if r["worker"] == cells[0]),
+                      key=lambda r: int(r["task_number"]))
+        size = min(10, max(1, len(mine) // 2))
+        assert int(cells[1]) == len(mine)
+        for column, first, last, printed in (("rss_mb", cells[2], cells[3], 0.05),
+                                             ("task_time", cells[4], cells[5], 5e-4)):
+            assert float(first) == pytest.approx(float(np.median(
+                [float(r[column]) for r in mine[:size]])), abs=printed * 1.01)
+            assert float(last) == pytest.approx(float(np.median(
+                [float(r[column]) for r in mine[-size:]])), abs=printed * 1.01)
 
 
 def test_an_interrupted_sweep_resumes_without_redoing_finished_runs(ssp_package, tmp_path):
