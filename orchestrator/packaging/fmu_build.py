@@ -149,9 +149,11 @@ _ENTRY_CLASS = {
     2: '''from {package}.shared.fmi_slave_support import fmi2 as _fmi
 from {package}.{subpackage} import {module} as _model
 
-
-class {model}(_model.{model}, _fmi.Fmi2Adapter):
-    """{model} on pythonfmu's FMI 2.0 Fmi2Slave."""
+if "{model}" in globals():
+    {model} = globals()["{model}"]
+else:
+    class {model}(_model.{model}, _fmi.Fmi2Adapter):
+        """{model} on pythonfmu's FMI 2.0 Fmi2Slave."""
 ''',
     3: '''from pythonfmu3 import Fmi3Slave
 
@@ -159,8 +161,11 @@ from {package}.shared.fmi_slave_support import fmi3 as _fmi
 from {package}.{subpackage} import {module} as _model
 
 
-class {model}(_model.{model}, _fmi.Fmi3Adapter, Fmi3Slave):
-    """{model} on pythonfmu3's FMI 3.0 Fmi3Slave."""
+if "{model}" in globals():
+    {model} = globals()["{model}"]
+else:
+    class {model}(_model.{model}, _fmi.Fmi3Adapter, Fmi3Slave):
+        """{model} on pythonfmu3's FMI 3.0 Fmi3Slave."""
 ''',
     "me": '''from pythonfmu3.fmi3slave import Fmi3SlaveBase
 
@@ -168,8 +173,11 @@ from {package}.shared.fmi_slave_support import fmi3 as _fmi
 from {package}.{subpackage} import {module} as _model
 
 
-class {model}(_model.{model}, _fmi.Fmi3ModelExchangeAdapter, Fmi3SlaveBase):
-    """{model} on pythonfmu3's FMI 3.0 Model Exchange."""
+if "{model}" in globals():
+    {model} = globals()["{model}"]
+else:
+    class {model}(_model.{model}, _fmi.Fmi3ModelExchangeAdapter, Fmi3SlaveBase):
+        """{model} on pythonfmu3's FMI 3.0 Model Exchange."""
 ''',
 }
 
@@ -181,7 +189,9 @@ _ENTRY_MODULE = '''"""The entry module of this FMI {version}.0 {model} build: th
 # namespace at every fmi2Instantiate, then releases a reference to that namespace which it
 # never owned (Py_DECREF of PyModule_GetDict's borrowed result): a module holding no
 # function would lose its namespace at the first instance.  Each execution keeps one
-# reference here, so the namespace outlives any number of instances.
+# reference here, so the namespace outlives any number of instances.  (Executed again, the
+# file binds the class of the first execution instead of making a new one: findClass keeps
+# a list of each class's MRO it examines, so every new class would stay alive, ~3 kB each.)
 globals().setdefault("_namespace_references", []).append(globals())
 '''
 
