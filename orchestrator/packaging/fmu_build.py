@@ -144,7 +144,9 @@ COSIMULATION_MODELS = tuple(m for m, source in FMU_SOURCES.items() if not source
 ENTRY_SUFFIX = "_entry"
 
 #: The entry module of each version: the model class of the private package composed with
-#: the version's wrapper (pythonfmu3 finds the class by ``Fmi3Slave`` among its bases).
+#: the version's wrapper (pythonfmu3 finds the class by ``Fmi3Slave`` among its bases, on a
+#: line starting with ``class``; pythonfmu executes the file again at each instantiation,
+#: so its version binds the class made the first time instead of making another).
 _ENTRY_CLASS = {
     2: '''from {package}.shared.fmi_slave_support import fmi2 as _fmi
 from {package}.{subpackage} import {module} as _model
@@ -161,11 +163,8 @@ from {package}.shared.fmi_slave_support import fmi3 as _fmi
 from {package}.{subpackage} import {module} as _model
 
 
-if "{model}" in globals():
-    {model} = globals()["{model}"]
-else:
-    class {model}(_model.{model}, _fmi.Fmi3Adapter, Fmi3Slave):
-        """{model} on pythonfmu3's FMI 3.0 Fmi3Slave."""
+class {model}(_model.{model}, _fmi.Fmi3Adapter, Fmi3Slave):
+    """{model} on pythonfmu3's FMI 3.0 Fmi3Slave."""
 ''',
     "me": '''from pythonfmu3.fmi3slave import Fmi3SlaveBase
 
@@ -173,11 +172,8 @@ from {package}.shared.fmi_slave_support import fmi3 as _fmi
 from {package}.{subpackage} import {module} as _model
 
 
-if "{model}" in globals():
-    {model} = globals()["{model}"]
-else:
-    class {model}(_model.{model}, _fmi.Fmi3ModelExchangeAdapter, Fmi3SlaveBase):
-        """{model} on pythonfmu3's FMI 3.0 Model Exchange."""
+class {model}(_model.{model}, _fmi.Fmi3ModelExchangeAdapter, Fmi3SlaveBase):
+    """{model} on pythonfmu3's FMI 3.0 Model Exchange."""
 ''',
 }
 

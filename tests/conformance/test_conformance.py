@@ -342,3 +342,30 @@ def test_the_fmu_documentation_holds_its_readme_and_the_fmi_contract(case, fmu):
     assert html.escape(title) in page
     assert "The FMI 2.0 contract every FMU of this project keeps" in page
     assert "What pythonfmu 0.7 cannot express, and why" in page
+
+
+_AS_FIND_CLASS_DOES = """
+import importlib, sys
+resources, module, model = sys.argv[1:4]
+sys.path.insert(0, resources)
+entry = importlib.import_module(module)
+first = getattr(entry, model)
+for _ in range(3):  # pythonfmu 0.7's findClass at each fmi2Instantiate
+    local = {}
+    exec(compile(open(f"{resources}/{module}.py").read(), module, "exec"), vars(entry), local)
+    assert local[model] is first, "a new class at each instantiation"
+print("same class")
+"""
+
+
+def test_the_fmi2_entry_module_executed_again_binds_its_first_class(case, built_fmus, tmp_path):
+    """findClass keeps alive every class it examines: a new class per instance would leak."""
+    import subprocess
+    import sys
+    fmu = built_fmus[case.model]
+    with zipfile.ZipFile(fmu) as archive:
+        archive.extractall(tmp_path)
+        module = archive.read("resources/slavemodule.txt").decode().strip()
+    done = subprocess.run([sys.executable, "-c", _AS_FIND_CLASS_DOES, str(tmp_path / "resources"),
+                           module, case.model], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0 and done.stdout.strip() == "same class", done.stderr
