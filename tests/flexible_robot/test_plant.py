@@ -237,7 +237,7 @@ def test_the_default_faults_leave_every_output_bit_identical():
         theta_bias1=0.0, theta_bias2=0.0, bias_start=0.0)))
 
 
-QUIET = dict(sigma_w=0.0, sigma_theta=0.0, sigma_omega=0.0)
+NO_NOISE = dict(sigma_w=0.0, sigma_theta=0.0, sigma_omega=0.0)
 #: Between communication points, so float time arithmetic cannot move the edge.
 OFFSET_START = 0.1005
 
@@ -252,7 +252,7 @@ def _joint1_momentum(states) -> np.ndarray:
 def test_a_torque_offset_drives_the_cyclic_momentum_as_the_closed_form_says():
     """No gravity: θ₁ is cyclic, so ṗ₁ = τ₁ exactly; an offset of 20 N·m from t₀ (and one of
     −60 N·m at joint 2, which p₁ does not see) makes p₁(t) = 20·(t − t₀) after t₀, 0 before."""
-    plant = FlexibleRobotPlant(noise=NoiseParameters(**QUIET), offset=TorqueOffset(
+    plant = FlexibleRobotPlant(noise=NoiseParameters(**NO_NOISE), offset=TorqueOffset(
         tau_offset1=20.0, tau_offset2=-60.0, offset_start=OFFSET_START))
     states = [plant.state]
     for k in range(400):
@@ -266,9 +266,9 @@ def test_a_torque_offset_drives_the_cyclic_momentum_as_the_closed_form_says():
 
 
 def test_an_offset_is_the_same_torque_as_one_through_the_input():
-    offset = FlexibleRobotPlant(noise=NoiseParameters(**QUIET),
+    offset = FlexibleRobotPlant(noise=NoiseParameters(**NO_NOISE),
                                 offset=TorqueOffset(tau_offset1=20.0, tau_offset2=-60.0))
-    driven = FlexibleRobotPlant(noise=NoiseParameters(**QUIET))
+    driven = FlexibleRobotPlant(noise=NoiseParameters(**NO_NOISE))
     np.testing.assert_array_equal(_run(offset, 200)["theta1"], _run(driven, 200, (20.0, -60.0))["theta1"])
     assert offset.state == driven.state
 
@@ -287,7 +287,7 @@ def test_an_offset_leaves_every_output_before_its_start_bit_identical():
 def test_the_fmu_applies_the_offset_from_its_start(built_fmus):
     names = STATE
     with open_instance(built_fmus["FlexibleRobot"], "offset") as instance:
-        instance.initialize({**QUIET, "tau_offset1": 20.0, "tau_offset2": -60.0,
+        instance.initialize({**NO_NOISE, "tau_offset1": 20.0, "tau_offset2": -60.0,
                              "offset_start": OFFSET_START})
         out_vr = instance.vr(names)
         rows = [instance.slave.getReal(out_vr)]
