@@ -40,11 +40,6 @@ def extracted(fmu: Path) -> Path:
     return folder
 
 
-def extraction_count() -> int:
-    """How many FMU folders this process holds."""
-    return len(_FOLDERS)
-
-
 @atexit.register
 def remove_extractions():
     """Remove every folder :func:`extracted` made (once no instance uses them)."""

@@ -139,6 +139,11 @@ def simulate_scenario(package: Path, scenario_id: str, stop_time: float | None =
     return scenario, metrics, error, memory
 
 
+def _write_metrics(folder: Path, metrics: dict):
+    (folder / "metrics.json").write_text(json.dumps(metrics, indent=2, allow_nan=False) + "\n",
+                                         encoding="utf-8")
+
+
 def run_scenario(package: Path, scenario_id: str, out: Path, stop_time: float | None = None,
                  step: float | None = None, algorithm: str = "gauss-seidel",
                  overrides: dict | None = None, csv_every: int = 1,
@@ -198,13 +203,12 @@ def run_scenario(package: Path, scenario_id: str, out: Path, stop_time: float | 
                                                          algorithm, overrides, observers, pacer,
                                                          memory)
     began = clock.perf_counter()
-    files = [folder / "results.csv"] if (folder / "results.csv").exists() else []
+    _write_metrics(folder, metrics)  # before the plots: whatever happens to them, it is kept
+    files = [f for f in (folder / "results.csv", folder / "metrics.json") if f.exists()]
     if len(memory.table) > 1:
         files += plot_run(memory, folder, f"{scenario_id}: {scenario.description}")
-    metrics["timings"]["report"] = clock.perf_counter() - began  # metrics, plots, metrics.json
-    (folder / "metrics.json").write_text(json.dumps(metrics, indent=2, allow_nan=False) + "\n",
-                                         encoding="utf-8")
-    files.insert(1 if files and files[0].name == "results.csv" else 0, folder / "metrics.json")
+    metrics["timings"]["report"] = clock.perf_counter() - began
+    _write_metrics(folder, metrics)
     result = RunResult(scenario_id, folder, metrics, error, files, memory, scenario.description)
     if metrics["status"] == INTERRUPTED:
         raise KeyboardInterrupt
