@@ -45,11 +45,27 @@ from __future__ import annotations
 from abc import abstractmethod
 import dataclasses
 from dataclasses import dataclass
+import functools
 import json
 import math
 import traceback
 from typing import Sequence
 
+
+
+def _shielded(call: str):
+    """Make a method log an exception as an internal error of FMI ``call`` (and return None)
+    instead of raising: no exception may reach pythonfmu (see the module doc)."""
+    def shield(method):
+        @functools.wraps(method)
+        def shielded(self, *args):
+            try:
+                return method(self, *args)
+            except Exception:
+                self.log_error(f"internal error in {self.FMI}{call}:\n{traceback.format_exc()}")
+                return None
+        return shielded
+    return shield
 
 
 class ParameterError(ValueError):
@@ -466,40 +482,31 @@ class SlaveLogic:
                 for name, inputs in self._output_dependencies.items()}
 
     # ------------------------------------------------------------ FMI life cycle
+    @_shielded("SetupExperiment")
     def _setup(self, start_time: float):
-        try:
-            if self._phase is not INSTANTIATED:
-                self.log_error(f"{self.FMI}SetupExperiment refused in {self._phase}: it belongs "
-                               f"before {self.FMI}EnterInitializationMode")
-                return
-            self.time = start_time
-            self._outputs_stale = True
-        except Exception:  # never let an exception reach pythonfmu (see the module doc)
-            self.log_error(f"internal error in {self.FMI}SetupExperiment:\n"
-                           f"{traceback.format_exc()}")
+        if self._phase is not INSTANTIATED:
+            self.log_error(f"{self.FMI}SetupExperiment refused in {self._phase}: it belongs "
+                           f"before {self.FMI}EnterInitializationMode")
+            return
+        self.time = start_time
+        self._outputs_stale = True
 
+    @_shielded("EnterInitializationMode")
     def _enter_initialisation(self):
-        try:
-            if self._phase is not INSTANTIATED:
-                self.log_error(f"{self.FMI}EnterInitializationMode refused in {self._phase}")
-                return
-            self._phase = INITIALISATION
-        except Exception:  # never let an exception reach pythonfmu (see the module doc)
-            self.log_error(f"internal error in {self.FMI}EnterInitializationMode:\n"
-                           f"{traceback.format_exc()}")
+        if self._phase is not INSTANTIATED:
+            self.log_error(f"{self.FMI}EnterInitializationMode refused in {self._phase}")
+            return
+        self._phase = INITIALISATION
 
+    @_shielded("ExitInitializationMode")
     def _exit_initialisation(self):
-        try:
-            if self._phase is not INITIALISATION:
-                self.log_error(f"{self.FMI}ExitInitializationMode refused in {self._phase}: "
-                               f"call {self.FMI}EnterInitializationMode first")
-                return
-            if self._core is None and not self._refusal:
-                self._prepare_core()
-            self._phase = STEPPING
-        except Exception:  # never let an exception reach pythonfmu (see the module doc)
-            self.log_error(f"internal error in {self.FMI}ExitInitializationMode:\n"
-                           f"{traceback.format_exc()}")
+        if self._phase is not INITIALISATION:
+            self.log_error(f"{self.FMI}ExitInitializationMode refused in {self._phase}: "
+                           f"call {self.FMI}EnterInitializationMode first")
+            return
+        if self._core is None and not self._refusal:
+            self._prepare_core()
+        self._phase = STEPPING
 
     def _terminate(self):
         self._phase = TERMINATED
@@ -561,21 +568,19 @@ class SlaveLogic:
         return None
 
     # ------------------------------------------------------------ FMU state
+    @_shielded("GetFMUstate")
     def _snapshot(self):
-        """The whole state, as JSON-ready data (pythonfmu keeps the object as the FMU state)."""
-        try:
-            return {
-                "format": STATE_FORMAT, "model": type(self).__name__, "phase": self._phase,
-                "time": self.time, "refusal": list(self._refusal), "ended": self._ended,
-                "values": {name: getattr(self, name)
-                           for name in (*self._parameter_names, *self._input_names)},
-                "outputs": list(self._output_values), "outputs_stale": self._outputs_stale,
-                "retune_pending": self._retune_pending,
-                "core": None if self._core is None else self._core.get_state(),
-            }
-        except Exception:  # never let an exception reach pythonfmu (see the module doc)
-            self.log_error(f"internal error in {self.FMI}GetFMUstate:\n{traceback.format_exc()}")
-            return None
+        """The whole state, as JSON-ready data (pythonfmu keeps the object as the FMU state;
+        None, with an error logged, when it cannot be taken)."""
+        return {
+            "format": STATE_FORMAT, "model": type(self).__name__, "phase": self._phase,
+            "time": self.time, "refusal": list(self._refusal), "ended": self._ended,
+            "values": {name: getattr(self, name)
+                       for name in (*self._parameter_names, *self._input_names)},
+            "outputs": list(self._output_values), "outputs_stale": self._outputs_stale,
+            "retune_pending": self._retune_pending,
+            "core": None if self._core is None else self._core.get_state(),
+        }
 
     def _restore(self, state):
         try:
