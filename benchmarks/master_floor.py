@@ -6,7 +6,7 @@ scenario of ``--stop-time`` s at 1 ms, Gauss-Seidel, recording in memory as ever
 
 * **real**: the four FMUs of the SSP package;
 * **real, GIL released**: the same with ctypes releasing the GIL around every FMI call (as
-  a ``CDLL`` does; the master holds it, see ``fmu_slave.holding_gil``);
+  a ``CDLL`` does; the master holds it, see ``fmu_slave._Calls``);
 * **null**: their do-nothing twins (``null_fmus.py``: same variables, pythonfmu's own getters
   and setters, ``do_step`` returns at once), through the same master: the floor of the
   FMI boundary with this master;

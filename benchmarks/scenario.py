@@ -20,7 +20,8 @@ from flexible_robot_cosim.fmus.estimator import FilterParameters, StateEstimator
 from flexible_robot_cosim.fmus.flexible_robot import (OUTPUT_NAMES as PLANT_OUTPUTS,
                                                       FlexibleRobotPlant)
 from flexible_robot_cosim.fmus.fuzzy_controller import ControllerParameters, FuzzyController
-from flexible_robot_cosim.orchestrator.master.scenario import list_scenarios, run_scenario
+from flexible_robot_cosim.orchestrator.master.scenario import run_scenario
+from flexible_robot_cosim.orchestrator.ssp_io.package import list_scenarios
 from flexible_robot_cosim.fmus.square_trajectory import SquarePath
 
 TARGET_WALL_S, TARGET_RATIO = 6.0, 1.3

@@ -74,6 +74,12 @@ def _list(args) -> int:
     return 0
 
 
+def _at_least_one(option: str, value: int | None):
+    """Refuse a count option below 1 (None: not given)."""
+    if value is not None and value < 1:
+        raise ConfigurationError(f"{option} {value}: must be >= 1")
+
+
 def _run(args) -> int:
     from .master.scenario import RESULT_FILES, claim_output
     from .master.standalone import parse_assignments
@@ -85,12 +91,11 @@ def _run(args) -> int:
                                  "(or 'all')")
     ids = known if args.scenario == "all" else [args.scenario]
     overrides = parse_assignments(args.set)
-    if args.csv_every < 1:
-        raise ConfigurationError(f"--csv-every {args.csv_every}: must be >= 1")
-    if args.workers is not None and args.workers < 1:
-        raise ConfigurationError(f"--workers {args.workers}: must be >= 1")
-    if args.real_time is not None and not args.real_time > 0:
-        raise ConfigurationError(f"--real-time {args.real_time}: the factor must be > 0")
+    _at_least_one("--csv-every", args.csv_every)
+    _at_least_one("--workers", args.workers)
+    if args.real_time is not None:
+        from .master.real_time import checked_factor
+        checked_factor(args.real_time)
     # Every output is checked before the first simulation starts.
     for scenario_id in ids:
         claim_output(args.out / scenario_id, RESULT_FILES, args.force)
@@ -158,8 +163,7 @@ def _run_on_dask(args, package, tasks, outputs, step=None) -> list[dict]:
     """Run ``tasks`` of a sweep or study on Dask into ``args.out``; every row of its runs.csv."""
     from .master.scenario import claim_output
     from .sweeps.sweep import run_sweep
-    if args.workers is not None and args.workers < 1:
-        raise ConfigurationError(f"--workers {args.workers}: must be >= 1")
+    _at_least_one("--workers", args.workers)
     claim_output(args.out, outputs, force=True)  # writable; runs.csv is resumed
     return run_sweep(package, tasks, args.out, args.stop_time, step, args.workers, args.scheduler)
 

@@ -89,9 +89,9 @@ class Wiring:
 
     def open_inputs(self) -> list[str]:
         """``instance.input`` of every input no connection feeds, in the system's order."""
-        return [f"{slave.name}.{name}" for slave, feeds in zip(self.slaves, self.feeds)
-                for index, name in enumerate(slave.input_names)
-                if index not in {f[0] for f in feeds}]
+        return [f"{slave.name}.{name}" for slave, fed in zip(self.slaves, self.connected)
+                if fed is not None
+                for index, name in enumerate(slave.input_names) if index not in fed]
 
     def gauss_seidel_order(self) -> list[int]:
         """Slave indices in feedthrough-dependency order (stable: ties keep the SSD order)."""

@@ -87,10 +87,10 @@ class Execution:
                                      f"{', '.join(ALGORITHMS)}")
         self.slaves = list(slaves)
         self.wiring = Wiring(self.slaves, connections)
-        if self.wiring.open_inputs():
-            warnings.warn(OpenInputsWarning(
-                "inputs no connection feeds, kept at their start values: "
-                + ", ".join(self.wiring.open_inputs())), stacklevel=2)
+        open_inputs = self.wiring.open_inputs()
+        if open_inputs:
+            warnings.warn(OpenInputsWarning("inputs no connection feeds, kept at their start "
+                                            "values: " + ", ".join(open_inputs)), stacklevel=2)
         self.algorithm = ALGORITHMS[algorithm](self.wiring)
         self.start_time, self.stop_time, self.step = start_time, stop_time, step
         self.steps = step_count(start_time, stop_time, step)

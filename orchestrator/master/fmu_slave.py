@@ -7,7 +7,7 @@ Value references are resolved once and the input and output values live in preal
 ctypes arrays: one ``fmi2GetReal`` for all outputs and one ``fmi2SetReal`` per input group
 per communication step.  In that hot path (``fmi2SetReal``, ``fmi2GetReal``, ``fmi2DoStep``)
 the functions fmpy loaded and typed are called directly, without releasing the GIL
-(:func:`holding_gil`), and their status checked here: fmpy's generic call wrapper costs
+(:class:`_Calls`), and their status checked here: fmpy's generic call wrapper costs
 about 3 µs a call, which is more than a tenth of a run.  pythonfmu FMUs send their log only when logging is on, so the
 instance is created with logging on and the messages of status Warning and above are kept.
 """
@@ -66,34 +66,37 @@ def runs_python_in_caller_thread(description) -> bool:
     return (description.generationTool or "").startswith(("PythonFMU ", "PythonFMU3 "))
 
 
-def holding_gil(library, names) -> list:
-    """The functions ``names`` of fmpy's ``library`` (its ``CDLL``, with fmpy's argument and
-    result types), called *without releasing the GIL*.
+class _Calls:
+    """What both versions share in driving an instance: how the hot-path functions are called.
 
     ctypes releases the GIL around every call into a ``CDLL``; a pythonfmu FMU takes it back at
     once to run its Python, so a call costs a release and a re-acquisition for nothing (about
-    7 µs of a 1 ms step of the four FMUs: ``benchmarks/master_floor.py``).  Through a ``PyDLL``
-    of the same handle the GIL stays held (pythonfmu's ``PyGILState_Ensure`` is re-entrant).
-    Only for FMUs that run Python in the calling thread
-    (:func:`runs_python_in_caller_thread`): an FMU calling Python from threads of its own
-    (fmucontainer's system FMU holding pythonfmu FMUs crashes so) needs the GIL released.
+    7 µs of a 1 ms step of the four FMUs: ``benchmarks/master_floor.py``).  For FMUs that run
+    Python in the calling thread (:func:`runs_python_in_caller_thread`) the hot-path functions
+    are therefore taken from a ``PyDLL`` of the same handle, which keeps the GIL held
+    (pythonfmu's ``PyGILState_Ensure`` is re-entrant).  An FMU calling Python from threads of
+    its own (fmucontainer's system FMU holding pythonfmu FMUs crashes so) gets fmpy's ``CDLL``
+    functions, GIL released.
     """
-    held = ctypes.PyDLL(library._name, handle=library._handle)
-    functions = []
-    for name in names:
-        loaded, function = getattr(library, name), getattr(held, name)
-        function.argtypes, function.restype = loaded.argtypes, loaded.restype
-        functions.append(function)
-    return functions
+
+    def __init__(self, description):
+        self.hold_gil = runs_python_in_caller_thread(description)
+
+    def _functions(self, *names) -> list:
+        """fmpy's loaded and typed functions ``names`` of the instance's library."""
+        library = self.slave.dll
+        if not self.hold_gil:
+            return [getattr(library, name) for name in names]
+        held = ctypes.PyDLL(library._name, handle=library._handle)
+        functions = []
+        for name in names:
+            loaded, function = getattr(library, name), getattr(held, name)
+            function.argtypes, function.restype = loaded.argtypes, loaded.restype
+            functions.append(function)
+        return functions
 
 
-def _fmi_functions(library, names, hold_gil: bool) -> list:
-    if hold_gil:
-        return holding_gil(library, names)
-    return [getattr(library, name) for name in names]
-
-
-class _Fmi2Calls:
+class _Fmi2Calls(_Calls):
     """What is FMI 2.0 in driving an instance."""
 
     version = 2
@@ -101,7 +104,7 @@ class _Fmi2Calls:
     value_reference = fmi2ValueReference
 
     def __init__(self, description, folder, name):
-        self.hold_gil = runs_python_in_caller_thread(description)
+        super().__init__(description)
         self.slave = FMU2Slave(guid=description.guid, unzipDirectory=folder,
                                modelIdentifier=description.coSimulation.modelIdentifier,
                                instanceName=name)
@@ -109,8 +112,8 @@ class _Fmi2Calls:
     def instantiate(self, on_message):
         self._callbacks = logging_callbacks(on_message)
         self.slave.instantiate(callbacks=self._callbacks, loggingOn=True)
-        set_real, get_real, do_step = _fmi_functions(
-            self.slave.dll, ("fmi2SetReal", "fmi2GetReal", "fmi2DoStep"), self.hold_gil)
+        set_real, get_real, do_step = self._functions("fmi2SetReal", "fmi2GetReal",
+                                                      "fmi2DoStep")
         component = self.slave.component
         self.set_real = partial(set_real, component)  # (vr, n, values)
         self.get_real = partial(get_real, component)
@@ -123,7 +126,7 @@ class _Fmi2Calls:
         self.slave.enterInitializationMode()
 
 
-class _Fmi3Calls:
+class _Fmi3Calls(_Calls):
     """What is FMI 3.0 in driving an instance."""
 
     version = 3
@@ -131,7 +134,7 @@ class _Fmi3Calls:
     value_reference = fmi2ValueReference  # fmi3ValueReference is the same unsigned int
 
     def __init__(self, description, folder, name):
-        self.hold_gil = runs_python_in_caller_thread(description)
+        super().__init__(description)
         self.slave = FMU3Slave(guid=description.instantiationToken, unzipDirectory=folder,
                                modelIdentifier=description.coSimulation.modelIdentifier,
                                instanceName=name)
@@ -144,8 +147,8 @@ class _Fmi3Calls:
 
         self.slave.instantiate(loggingOn=True, logMessage=log_message)
         instance = self.slave.component
-        set_real, get_real, do_step = _fmi_functions(
-            self.slave.dll, ("fmi3SetFloat64", "fmi3GetFloat64", "fmi3DoStep"), self.hold_gil)
+        set_real, get_real, do_step = self._functions("fmi3SetFloat64", "fmi3GetFloat64",
+                                                      "fmi3DoStep")
         # eventHandlingNeeded, terminateSimulation, earlyReturn, lastSuccessfulTime
         returned = (fmi3Boolean(False), fmi3Boolean(False), fmi3Boolean(False), fmi3Float64())
         references = [ctypes.byref(value) for value in returned]

@@ -24,6 +24,19 @@ PACING_METRICS = ("real_time_factor_target", "deadlines", "missed_deadlines", "l
 _SPIN = 2e-4
 
 
+def checked_factor(factor: float) -> float:
+    """``factor`` as a float.
+
+    Raises
+    ------
+    ValueError
+        Unless it is a positive finite number.
+    """
+    if not (math.isfinite(factor) and factor > 0):
+        raise ValueError(f"--real-time {factor!r}: the factor must be a positive number")
+    return float(factor)
+
+
 class RealTimePacer:
     """An observer that holds each communication point until its deadline.
 
@@ -39,9 +52,7 @@ class RealTimePacer:
     """
 
     def __init__(self, factor: float):
-        if not (math.isfinite(factor) and factor > 0):
-            raise ValueError(f"--real-time {factor!r}: the factor must be a positive number")
-        self.factor = float(factor)
+        self.factor = checked_factor(factor)
         self._lateness = None
         self._origin = self._start = 0.0
         self._points = 0

@@ -16,7 +16,7 @@ from .real_time import RealTimePacer
 from ..reporting.metrics import compute_metrics
 from ..reporting.observers import CsvRecorder, MemoryRecorder, ProgressBar
 from ..reporting.plots import PLOT_FILES, plot_run
-from ..ssp_io.package import Scenario, extract_ssp, list_scenarios
+from ..ssp_io.package import Scenario, extract_ssp, read_scenarios
 from ..ssp_io.system_structure import read_ssd
 
 DIVERGED = "diverged"
@@ -95,16 +95,17 @@ def simulate_scenario(package: Path, scenario_id: str, stop_time: float | None =
     when given, paces the run and its deadline statistics join the metrics.  Bad input raises
     :class:`ConfigurationError` before any step.
     """
-    scenarios = {s.id: s for s in list_scenarios(package)}
-    if scenario_id not in scenarios:
-        raise ConfigurationError(f"unknown scenario {scenario_id!r}; known: {', '.join(scenarios)}")
-    scenario = scenarios[scenario_id]
     memory = MemoryRecorder() if memory is None else memory
     paced = [] if pacer is None else [pacer]
     with tempfile.TemporaryDirectory(prefix="cosim_") as unpacked:
         began = clock.perf_counter()
         ssd = extract_ssp(package, Path(unpacked))
         structure = read_ssd(ssd)
+        scenarios = {s.id: s for s in read_scenarios(ssd.parent)}
+        if scenario_id not in scenarios:
+            raise ConfigurationError(f"unknown scenario {scenario_id!r}; known: "
+                                     f"{', '.join(scenarios)}")
+        scenario = scenarios[scenario_id]
         parameters = component_parameters(structure, scenario, overrides or {})
         slaves = [FmuSlave(name, ssd.parent / component.source)
                   for name, component in structure.components.items()]
@@ -156,7 +157,7 @@ def run_scenario(package: Path, scenario_id: str, out: Path, stop_time: float | 
     package : Path
         The ``.ssp`` file.
     scenario_id : str
-        A scenario of the package (see :func:`list_scenarios`).
+        A scenario of the package (see :func:`..ssp_io.package.list_scenarios`).
     out : Path
         Results folder; the run writes into ``out/<scenario_id>/``.
     stop_time, step : float, optional

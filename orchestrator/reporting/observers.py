@@ -89,7 +89,8 @@ class CsvRecorder:
         self.path.parent.mkdir(parents=True, exist_ok=True)
         with open(self.path, "w", newline="", encoding="utf-8") as header:
             csv.writer(header).writerow(["time", *columns])
-        self._block = np.empty((self.flush_rows, len(columns) + 1))
+        if self.source is None:
+            self._block = np.empty((self.flush_rows, len(columns) + 1))
         self._rows = self._next = 0
         try:
             self._writer = subprocess.Popen(

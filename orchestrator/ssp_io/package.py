@@ -59,6 +59,17 @@ class Scenario:
     parameters: dict
 
 
+def read_scenarios(folder: Path) -> list[Scenario]:
+    """The scenarios of an unpacked package (``<id>.ssv`` beside its SSD), sorted by id.
+
+    Raises
+    ------
+    SystemStructureError
+        If a scenario's ``.ssv`` is invalid.
+    """
+    return [Scenario(*read_ssv(path)) for path in sorted(Path(folder).glob("*.ssv"))]
+
+
 def list_scenarios(package: Path) -> list[Scenario]:
     """The scenarios packed in ``package``, sorted by id, after validating its SSD.
 
@@ -74,11 +85,11 @@ def list_scenarios(package: Path) -> list[Scenario]:
             if "SystemStructure.ssd" not in names:
                 raise SystemStructureError(f"{package}: holds no SystemStructure.ssd, so it is "
                                            "not an SSP package")
-            scenarios = sorted(n for n in names if "/" not in n and n.endswith(".ssv"))
-            archive.extractall(folder, ["SystemStructure.ssd", *scenarios])
+            archive.extractall(folder, ["SystemStructure.ssd",
+                                        *(n for n in names if "/" not in n and n.endswith(".ssv"))])
             try:
                 read_ssd(Path(folder) / "SystemStructure.ssd")
-                found = [Scenario(*read_ssv(Path(folder) / name)) for name in scenarios]
+                found = read_scenarios(Path(folder))
             except SystemStructureError as error:  # name the package, not the temporary copy
                 raise SystemStructureError(f"{package}: " + str(error).replace(
                     str(Path(folder)) + os.sep, "")) from None

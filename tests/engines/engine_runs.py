@@ -18,7 +18,8 @@ import tempfile
 
 import numpy as np
 
-from flexible_robot_cosim.orchestrator.master.scenario import component_parameters, list_scenarios
+from flexible_robot_cosim.orchestrator.master.scenario import component_parameters
+from flexible_robot_cosim.orchestrator.ssp_io.package import list_scenarios
 from flexible_robot_cosim.orchestrator.ssp_io.package import extract_ssp
 from flexible_robot_cosim.orchestrator.ssp_io.system_structure import read_ssd
 from tests.clean_room.checks import read_csv

@@ -14,7 +14,8 @@ import subprocess
 
 import fmpy
 
-from flexible_robot_cosim.orchestrator.master.scenario import component_parameters, list_scenarios
+from flexible_robot_cosim.orchestrator.master.scenario import component_parameters
+from flexible_robot_cosim.orchestrator.ssp_io.package import list_scenarios
 from flexible_robot_cosim.orchestrator.packaging.export import python_environment
 from flexible_robot_cosim.orchestrator.ssp_io.package import extract_ssp
 from flexible_robot_cosim.orchestrator.ssp_io.system_structure import read_ssd

@@ -7,7 +7,8 @@ import pytest
 from flexible_robot_cosim.orchestrator.errors import ConfigurationError
 from flexible_robot_cosim.orchestrator.master.execution import Execution
 from flexible_robot_cosim.orchestrator.master.fmu_slave import FmuSlave
-from flexible_robot_cosim.orchestrator.master.scenario import component_parameters, list_scenarios
+from flexible_robot_cosim.orchestrator.master.scenario import component_parameters
+from flexible_robot_cosim.orchestrator.ssp_io.package import list_scenarios
 from flexible_robot_cosim.orchestrator.ssp_io.package import SOURCE_FOLDER, SSD_NAME, extract_ssp
 from flexible_robot_cosim.orchestrator.ssp_io.system_structure import (
     SystemStructureError, read_ssd, read_ssv)
