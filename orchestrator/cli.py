@@ -104,13 +104,14 @@ def _run(args) -> int:
         claim_output(args.out, SUMMARY_FILES, args.force)
     options = dict(stop_time=args.stop_time, step=args.step, algorithm=args.algorithm,
                    overrides=overrides, csv_every=args.csv_every, real_time=args.real_time)
-    if args.workers is None:
+    workers = args.workers
+    if len(ids) > 1 and workers is None:
         from .master.concurrent_runs import default_workers
-        args.workers = default_workers()
-    if len(ids) > 1 and args.workers > 1:
+        workers = default_workers()
+    if len(ids) > 1 and workers > 1:
         from .master.concurrent_runs import run_concurrently
         results, interrupted = run_concurrently(
-            package, ids, args.out, args.workers, lambda result: _ran(args, result),
+            package, ids, args.out, workers, lambda result: _ran(args, result),
             on_start=lambda: importlib.import_module(".reporting.report", __package__), **options)
         for scenario_id in interrupted:
             print(f"{scenario_id:16} interrupted -> {args.out / scenario_id}")
