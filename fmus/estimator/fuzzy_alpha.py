@@ -1,15 +1,13 @@
-"""The FLAEKF's fading weight α as a scikit-fuzzy Mamdani system (paper Table I, Fig. 2).
+"""The FLAEKF's fading weight α as a Mamdani system (paper Table I, Fig. 2).
 
 Inputs ``mean_in`` (normalised residual mean) and ``pz_in`` (normalised residual
 covariance), both on [0, 1], and the output ``alpha`` on [1, alpha_max] each carry four
 triangular sets Z, S, M, L peaking at 0, 1/3, 2/3 and 1 of their range (shoulders at the
-ends).  The rule matrix (row P_z, column Mean) is Table I.  :func:`alpha_control_system`
-is the single source of truth; :class:`FuzzyAlpha` evaluates it per step in closed form.
+ends).  The rule matrix (row P_z, column Mean) is Table I.  :func:`alpha_system` is the
+single source of truth; :class:`FuzzyAlpha` evaluates it per step in closed form.
 """
 
-from skfuzzy import control as ctrl
-
-from ..shared.fuzzy_inference import TwoInputMamdani, triangular_variable
+from ..shared.fuzzy_inference import TriangularVariable, TwoInputMamdani, TwoInputSystem
 
 LEVELS = ("Z", "S", "M", "L")
 
@@ -21,8 +19,9 @@ TABLE_I = {
     "L": ("L", "L", "L", "L"),
 }
 
-#: Universe samples (the sets' vertices are added exactly).  The output's fine sampling
-#: keeps skfuzzy's own centroid within 1e-7 of the exact one.
+
+#: Samples of each universe besides the sets' corners (how finely scikit-fuzzy would sample
+#: it; the output's keeps skfuzzy's own centroid within 1e-7 of the exact one).
 INPUT_SAMPLES = 601
 OUTPUT_SAMPLES = 2401
 
@@ -34,18 +33,14 @@ def _four_levels(low, high):
                              (p[2], p[3], p[3])]))
 
 
-def alpha_control_system(alpha_max: float) -> ctrl.ControlSystem:
-    """The α system for ``alpha_max`` > 1, as a ``skfuzzy.control.ControlSystem``."""
-    mean_in = triangular_variable(ctrl.Antecedent, "mean_in", 0.0, 1.0, INPUT_SAMPLES,
-                                  _four_levels(0.0, 1.0))
-    pz_in = triangular_variable(ctrl.Antecedent, "pz_in", 0.0, 1.0, INPUT_SAMPLES,
-                                _four_levels(0.0, 1.0))
-    alpha = triangular_variable(ctrl.Consequent, "alpha", 1.0, alpha_max, OUTPUT_SAMPLES,
-                                _four_levels(1.0, alpha_max))
-    rules = [ctrl.Rule(pz_in[pz_level] & mean_in[mean_level], alpha[out_level])
-             for pz_level, row in TABLE_I.items()
-             for mean_level, out_level in zip(LEVELS, row)]
-    return ctrl.ControlSystem(rules)
+def alpha_system(alpha_max: float) -> TwoInputSystem:
+    """The α system for ``alpha_max`` > 1: inputs ``mean_in``, ``pz_in``; output ``alpha``."""
+    return TwoInputSystem(
+        TriangularVariable("mean_in", 0.0, 1.0, INPUT_SAMPLES, _four_levels(0.0, 1.0)),
+        TriangularVariable("pz_in", 0.0, 1.0, INPUT_SAMPLES, _four_levels(0.0, 1.0)),
+        TriangularVariable("alpha", 1.0, alpha_max, OUTPUT_SAMPLES, _four_levels(1.0, alpha_max)),
+        {(mean_level, pz_level): out_level for pz_level, row in TABLE_I.items()
+         for mean_level, out_level in zip(LEVELS, row)})
 
 
 class FuzzyAlpha:
@@ -60,8 +55,7 @@ class FuzzyAlpha:
     def __init__(self, alpha_max: float):
         self.alpha_max = alpha_max
         self._surface = (None if alpha_max == 1.0 else
-                         TwoInputMamdani(alpha_control_system(alpha_max), "mean_in", "pz_in",
-                                         "alpha"))
+                         TwoInputMamdani(alpha_system(alpha_max)))
 
     def __call__(self, mean_in: float, pz_in: float) -> float:
         if self._surface is None:

@@ -173,7 +173,7 @@ Troubleshooting (each one a test of that suite):
 | what you see | what is missing |
 |---|---|
 | `undefined symbol: _Py...` when the binary is loaded | `LD_PRELOAD` of libpython (the binaries do not link it) |
-| `Fatal py exception encountered: [ctor] findClass` with `No module named 'skfuzzy'` (or numpy, scipy), and `fmi2Instantiate` returns NULL | `PYTHONPATH` to the packages of section 1 |
+| `Fatal py exception encountered: [ctor] findClass` with `No module named 'numpy'` (or scipy), and `fmi2Instantiate` returns NULL | `PYTHONPATH` to the packages of section 1 |
 | `No module named 'encodings'` and the process stops | a wrong `PYTHONHOME` (unset works where the interpreter finds its prefix beside its library, as on the exporting machine) |
 
 ## 4. What to expect from these FMUs

@@ -112,11 +112,6 @@ class FmuSource:
         return files
 
 
-#: What an FMU with a scikit-fuzzy system needs (scikit-fuzzy 0.5 leaves out the last two).
-#: scikit-fuzzy is pinned: the fuzzy systems read its private modules (tested with 0.5.0).
-_FUZZY_REQUIREMENTS = ("numpy>=1.24", "scipy>=1.10", "scikit-fuzzy==0.5.0", "networkx>=2.6",
-                       "packaging>=21")
-
 #: Every FMU the project builds, by model name.
 FMU_SOURCES = {
     source.model: source
@@ -125,10 +120,10 @@ FMU_SOURCES = {
                   ("fmi_slave_support", "model_parameters", "rigid_arm"), ("numpy>=1.24",)),
         FmuSource("Estimator", "estimator",
                   ("fmi_slave_support", "model_parameters", "rigid_arm", "fuzzy_inference"),
-                  _FUZZY_REQUIREMENTS),
+                  ("numpy>=1.24",)),
         FmuSource("FuzzyController", "fuzzy_controller",
                   ("fmi_slave_support", "model_parameters", "rigid_arm", "fuzzy_inference"),
-                  _FUZZY_REQUIREMENTS),
+                  ("numpy>=1.24", "scipy>=1.10")),
         FmuSource("SquareTrajectory", "square_trajectory",
                   ("fmi_slave_support", "model_parameters"), ()),
         FmuSource("FlexibleRobotME", "flexible_robot",

@@ -9,11 +9,14 @@ from tests.engines.engine_runs import SYSTEM_VARIABLES, align
 
 
 def test_the_clean_room_holds_nothing_of_the_project(clean_room):
-    """Its site-packages has the importers and the FMUs' requirements, not the project."""
+    """Its site-packages has the importers and the FMUs' requirements, not the project.
+
+    Nor scikit-fuzzy: the fuzzy FMUs evaluate their systems without it."""
     site = next((clean_room.python.parent.parent / "lib").glob("python3.*/site-packages"))
     installed = {p.name.split("-")[0].lower() for p in site.glob("*.dist-info")}
-    assert {"fmpy", "libcosimpy", "numpy", "scipy", "scikit_fuzzy"} <= installed
-    assert not {"flexible_robot_cosim", "pythonfmu", "dask", "matplotlib"} & installed
+    assert {"fmpy", "libcosimpy", "numpy", "scipy"} <= installed
+    assert not {"flexible_robot_cosim", "pythonfmu", "dask", "matplotlib", "scikit_fuzzy",
+                "networkx"} & installed
     assert not list(site.glob("*flexible_robot_cosim*"))
 
 

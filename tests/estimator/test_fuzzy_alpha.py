@@ -2,24 +2,31 @@
 
 import numpy as np
 import pytest
-from skfuzzy import control as ctrl
 
-from flexible_robot_cosim.fmus.estimator import FuzzyAlpha, alpha_control_system
+from flexible_robot_cosim.fmus.estimator import FuzzyAlpha, alpha_system
 from flexible_robot_cosim.fmus.estimator.fuzzy_alpha import LEVELS, TABLE_I
-from flexible_robot_cosim.fmus.shared.fuzzy_inference import TwoInputMamdani
+
+from ..fuzzy_inference.scikit_fuzzy import simulate, vertices
 
 
 @pytest.mark.parametrize("alpha_max", [1.2, 1.5])
 def test_fast_alpha_agrees_with_skfuzzy_control(alpha_max):
     fast = FuzzyAlpha(alpha_max)
-    simulation = ctrl.ControlSystemSimulation(alpha_control_system(alpha_max))
     rng = np.random.default_rng(1)
     grid = [(a, b) for a in np.linspace(0, 1, 7) for b in np.linspace(0, 1, 7)]
-    for mean_in, pz_in in [*rng.uniform(0, 1, (250, 2)), *grid]:
-        simulation.input["mean_in"] = mean_in
-        simulation.input["pz_in"] = pz_in
-        simulation.compute()
-        assert fast(mean_in, pz_in) == pytest.approx(simulation.output["alpha"], abs=1e-6)
+    points = [*rng.uniform(0, 1, (250, 2)), *grid]
+    for (mean_in, pz_in), expected in zip(points, simulate(alpha_system(alpha_max), points)):
+        assert fast(mean_in, pz_in) == pytest.approx(expected, abs=1e-6)
+
+
+@pytest.mark.parametrize("alpha_max", [1.2, 1.5, 1.0001, *np.random.default_rng(6).uniform(1, 11, 20)])
+def test_the_sets_are_skfuzzys_sampled_triangles_exactly(alpha_max):
+    """Vertex for vertex, as skfuzzy's trimf on the same universe gives them (to the bit)."""
+    system = alpha_system(float(alpha_max))
+    functions = {(variable.label, term): (f.xs, f.ys)
+                 for variable in (system.first, system.second, system.output)
+                 for term, f in variable.functions().items()}
+    assert functions == vertices(system)
 
 
 def test_corners_are_the_centroids_of_the_end_sets():
@@ -59,6 +66,9 @@ def test_alpha_max_one_gives_exactly_one():
 
 
 def test_rule_base_is_table_one():
-    system = TwoInputMamdani(alpha_control_system(1.2), "mean_in", "pz_in", "alpha")
-    expected = {(mean, pz): out for pz, row in TABLE_I.items() for mean, out in zip(LEVELS, row)}
-    assert system.rules == expected
+    """Table I (row P_z, column Mean), as printed in the paper; symmetric in its two inputs."""
+    rules = alpha_system(1.2).rules
+    assert [rules[(mean, "Z")] for mean in LEVELS] == ["Z", "S", "M", "L"]
+    assert [rules[(mean, "S")] for mean in LEVELS] == ["S", "M", "L", "L"]
+    assert all(rules[(mean, pz)] == rules[(pz, mean)] for mean in LEVELS for pz in LEVELS)
+    assert sum(out == "L" for out in rules.values()) == 10 and len(rules) == 16

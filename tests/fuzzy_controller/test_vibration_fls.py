@@ -2,10 +2,10 @@
 
 import numpy as np
 import pytest
-from skfuzzy import control as ctrl
 
-from flexible_robot_cosim.fmus.fuzzy_controller import (TABLE_II, VibrationFLS,
-                                                        vibration_control_system)
+from flexible_robot_cosim.fmus.fuzzy_controller import TABLE_II, VIBRATION_SYSTEM, VibrationFLS
+
+from ..fuzzy_inference.scikit_fuzzy import simulate, vertices
 
 
 @pytest.fixture(scope="module")
@@ -32,13 +32,18 @@ def test_lambda_never_decreases_with_deflection_along_the_axes(fls):
 
 
 def test_fast_lambda_agrees_with_skfuzzy_control(fls):
-    simulation = ctrl.ControlSystemSimulation(vibration_control_system())
     points = [*np.random.default_rng(4).uniform(-5.0, 5.0, (250, 2)),
               *[(a, b) for a in (-5, -2.5, 0, 2.5, 5) for b in (-5, -2.5, 0, 2.5, 5)]]
-    for d1, d2 in points:
-        simulation.input["delta1"], simulation.input["delta2"] = d1, d2
-        simulation.compute()
-        assert fls(d1, d2) == pytest.approx(simulation.output["lambda"], abs=1e-6)
+    for (d1, d2), expected in zip(points, simulate(VIBRATION_SYSTEM, points)):
+        assert fls(d1, d2) == pytest.approx(expected, abs=1e-6)
+
+
+def test_the_sets_are_skfuzzys_sampled_triangles_exactly():
+    functions = {(variable.label, term): (f.xs, f.ys)
+                 for variable in (VIBRATION_SYSTEM.first, VIBRATION_SYSTEM.second,
+                                  VIBRATION_SYSTEM.output)
+                 for term, f in variable.functions().items()}
+    assert functions == vertices(VIBRATION_SYSTEM)
 
 
 def test_inputs_beyond_the_universe_are_clipped(fls):
@@ -46,9 +51,6 @@ def test_inputs_beyond_the_universe_are_clipped(fls):
 
 
 def test_rule_table_is_table_two():
-    rules = {}
-    for rule in vibration_control_system().rules:
-        terms = {t.parent.label: t.label for t in (rule.antecedent.term1, rule.antecedent.term2)}
-        rules[(terms["delta1"], terms["delta2"])] = rule.consequent[0].term.label
-    assert rules == TABLE_II
+    rules = VIBRATION_SYSTEM.rules
+    assert rules is TABLE_II and len(rules) == 9
     assert sum(v == "PMAX" for v in rules.values()) == 4 and rules[("ZERO", "ZERO")] == "ZERO"

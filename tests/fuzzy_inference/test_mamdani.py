@@ -5,19 +5,24 @@ import random
 import numpy as np
 import pytest
 import skfuzzy as fuzz
-from skfuzzy import control as ctrl
 
-from flexible_robot_cosim.fmus.shared.fuzzy_inference import PiecewiseLinear, TwoInputMamdani
+from flexible_robot_cosim.fmus.shared.fuzzy_inference import (TriangularVariable, TwoInputMamdani,
+                                                              TwoInputSystem)
 from flexible_robot_cosim.fmus.shared.fuzzy_inference import mamdani
 
+from .scikit_fuzzy import simulate, vertices
 
-def test_piecewise_linear_keeps_the_vertices_and_interpolates_like_numpy():
-    x = np.linspace(0.0, 2.0, 201)
-    y = fuzz.trimf(x, [0.5, 1.0, 1.5])
-    f = PiecewiseLinear.from_samples(x, y)
-    assert f.xs == pytest.approx((0.0, 0.5, 1.0, 1.5, 2.0))
-    for value in np.random.default_rng(0).uniform(-1.0, 3.0, 200):
-        assert f(value) == pytest.approx(np.interp(value, x, y), abs=1e-14)
+
+def test_a_triangle_is_skfuzzys_trimf_sampled_and_interpolated():
+    variable = TriangularVariable("x", 0.0, 2.0, 201, {"t": (0.5, 1.0, 1.5), "s": (0.0, 0.0, 0.7)})
+    functions = variable.functions()
+    assert functions["t"].xs == (0.0, 0.5, 1.0, 1.5, 2.0)
+    assert functions["t"].ys == (0.0, 0.0, 1.0, 0.0, 0.0)
+    x = np.union1d(np.linspace(0.0, 2.0, 201), [0.0, 0.5, 0.7, 1.0, 1.5])
+    for term, triangle in variable.sets.items():
+        samples = fuzz.trimf(x, list(triangle))
+        for value in np.random.default_rng(0).uniform(-1.0, 3.0, 200):
+            assert functions[term](value) == pytest.approx(np.interp(value, x, samples), abs=1e-14)
 
 
 def test_partition_closed_form_equals_the_generic_breakpoint_integration():
@@ -31,63 +36,65 @@ def test_partition_closed_form_equals_the_generic_breakpoint_integration():
         assert closed == pytest.approx(generic, abs=1e-15)
 
 
-def _irregular_system():
-    """Inputs with uneven sets; an output whose sets are NOT a partition (generic path)."""
-    u = np.linspace(-1.0, 1.0, 401)
-    y = np.union1d(np.linspace(0.0, 10.0, 4001), [1.0, 2.5, 4.0, 6.0, 7.5, 9.0])
-    a, b, out = ctrl.Antecedent(u, "a"), ctrl.Antecedent(u, "b"), ctrl.Consequent(y, "out")
-    a["neg"] = fuzz.trimf(u, [-1.0, -1.0, 0.2])
-    a["pos"] = fuzz.trimf(u, [-0.4, 1.0, 1.0])
-    b["low"] = fuzz.trimf(u, [-1.0, -1.0, 0.5])
-    b["high"] = fuzz.trimf(u, [-0.5, 1.0, 1.0])
-    out["small"] = fuzz.trimf(y, [0.0, 1.0, 4.0])
-    out["mid"] = fuzz.trimf(y, [2.5, 4.0, 7.5])
-    out["big"] = fuzz.trimf(y, [6.0, 9.0, 10.0])
-    rules = [ctrl.Rule(a["neg"] & b["low"], out["small"]),
-             ctrl.Rule(a["neg"] & b["high"], out["mid"]),
-             ctrl.Rule(a["pos"] & b["low"], out["mid"]),
-             ctrl.Rule(a["pos"] & b["high"], out["big"])]
-    return ctrl.ControlSystem(rules)
+#: Inputs with uneven sets; an output whose sets are NOT a partition (the generic path).
+IRREGULAR = TwoInputSystem(
+    TriangularVariable("a", -1.0, 1.0, 401, {"neg": (-1.0, -1.0, 0.2), "pos": (-0.4, 1.0, 1.0)}),
+    TriangularVariable("b", -1.0, 1.0, 401, {"low": (-1.0, -1.0, 0.5), "high": (-0.5, 1.0, 1.0)}),
+    TriangularVariable("out", 0.0, 10.0, 4001, {"small": (0.0, 1.0, 4.0), "mid": (2.5, 4.0, 7.5),
+                                               "big": (6.0, 9.0, 10.0)}),
+    {("neg", "low"): "small", ("neg", "high"): "mid", ("pos", "low"): "mid",
+     ("pos", "high"): "big"})
+
+
+def test_the_sets_have_skfuzzys_vertices_exactly():
+    functions = {(variable.label, term): (f.xs, f.ys)
+                 for variable in (IRREGULAR.first, IRREGULAR.second, IRREGULAR.output)
+                 for term, f in variable.functions().items()}
+    assert functions == vertices(IRREGULAR)
 
 
 def test_generic_path_agrees_with_skfuzzy_on_an_irregular_system():
-    system = _irregular_system()
-    fast = TwoInputMamdani(system, "a", "b", "out")
+    fast = TwoInputMamdani(IRREGULAR)
     assert not any(interval.partition for interval in fast._intervals)
-    simulation = ctrl.ControlSystemSimulation(system)
-    for a, b in np.random.default_rng(3).uniform(-1.0, 1.0, (200, 2)):
-        simulation.input["a"], simulation.input["b"] = a, b
-        simulation.compute()
-        assert fast(a, b) == pytest.approx(simulation.output["out"], abs=1e-5)
+    points = np.random.default_rng(3).uniform(-1.0, 1.0, (200, 2))
+    for (a, b), expected in zip(points, simulate(IRREGULAR, points)):
+        assert fast(a, b) == pytest.approx(expected, abs=1e-5)
 
 
-def _simple(rule_factory, **consequent_options):
-    u = np.linspace(0.0, 1.0, 11)
-    a, b = ctrl.Antecedent(u, "a"), ctrl.Antecedent(u, "b")
-    out = ctrl.Consequent(u, "out", **consequent_options)
-    for variable in (a, b, out):
-        variable["lo"] = fuzz.trimf(u, [0.0, 0.0, 1.0])
-        variable["hi"] = fuzz.trimf(u, [0.0, 1.0, 1.0])
-    return ctrl.ControlSystem([rule_factory(a, b, out)])
+def test_a_rule_without_any_firing_input_raises_and_nan_propagates():
+    sparse = TwoInputSystem(IRREGULAR.first, IRREGULAR.second, IRREGULAR.output,
+                            {("neg", "low"): "small"})
+    fast = TwoInputMamdani(sparse)
+    assert fast(-1.0, -1.0) == pytest.approx(5.0 / 3.0)  # small alone: (0 + 1 + 4) / 3
+    with pytest.raises(ValueError, match="no rule fires"):
+        fast(1.0, 1.0)
+    assert np.isnan(fast(float("nan"), 0.0))
 
 
-@pytest.mark.parametrize("factory, options, message", [
-    (lambda a, b, out: ctrl.Rule(a["lo"] | b["lo"], out["lo"]), {}, "AND"),
-    (lambda a, b, out: ctrl.Rule(a["lo"] & b["lo"], out["lo"] % 0.5), {}, "unweighted"),
-    (lambda a, b, out: ctrl.Rule(a["lo"] & b["lo"], out["lo"]), {"defuzzify_method": "mom"},
-     "centroid"),
+@pytest.mark.parametrize("sets, message", [
+    ({"x": (0.5, 0.2, 0.9)}, "not a triangle"),
+    ({"x": (0.3, 0.3, 0.3)}, "not a triangle"),
 ])
-def test_unsupported_systems_are_refused(factory, options, message):
+def test_sets_that_are_not_triangles_are_refused(sets, message):
     with pytest.raises(ValueError, match=message):
-        TwoInputMamdani(_simple(factory, **options), "a", "b", "out")
+        TriangularVariable("v", 0.0, 1.0, 11, sets)
 
 
-def test_more_than_two_overlapping_output_terms_are_refused():
-    u = np.linspace(0.0, 1.0, 11)
-    a, b, out = ctrl.Antecedent(u, "a"), ctrl.Antecedent(u, "b"), ctrl.Consequent(u, "out")
-    a["x"] = b["x"] = fuzz.trimf(u, [0.0, 0.5, 1.0])
-    for label in ("p", "q", "r"):
-        out[label] = fuzz.trimf(u, [0.0, 0.5, 1.0])
-    system = ctrl.ControlSystem([ctrl.Rule(a["x"] & b["x"], out["p"])])
+def test_an_empty_universe_is_refused():
+    with pytest.raises(ValueError, match="empty"):
+        TriangularVariable("v", 1.0, 1.0, 11, {"x": (0.0, 0.5, 1.0)})
+
+
+def test_a_rule_naming_an_unknown_set_is_refused():
+    with pytest.raises(ValueError, match="b has no set 'medium'"):
+        TwoInputSystem(IRREGULAR.first, IRREGULAR.second, IRREGULAR.output,
+                       {("neg", "medium"): "small"})
+
+
+def test_more_than_two_overlapping_output_sets_are_refused():
+    same = {label: (0.0, 0.5, 1.0) for label in ("p", "q", "r")}
+    x = TriangularVariable("x", 0.0, 1.0, 11, {"x": (0.0, 0.5, 1.0)})
+    system = TwoInputSystem(x, x, TriangularVariable("out", 0.0, 1.0, 11, same),
+                            {("x", "x"): "p"})
     with pytest.raises(ValueError, match="overlap"):
-        TwoInputMamdani(system, "a", "b", "out")
+        TwoInputMamdani(system)

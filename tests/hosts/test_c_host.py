@@ -2,6 +2,9 @@
 in the closed loop under exactly the environment the export README tells users to set."""
 
 import csv
+from pathlib import Path
+import sys
+import sysconfig
 
 import fmpy
 import numpy as np
@@ -82,12 +85,30 @@ def test_the_closed_loop_in_the_c_host_is_bit_identical_to_our_jacobi_master(
 #: (variable, value instead of the README's, FMU, text in the output or None for success).
 WITHOUT = [
     ("LD_PRELOAD", None, "FlexibleRobot", "undefined symbol: _Py"),
-    ("PYTHONPATH", None, "Estimator", "No module named 'skfuzzy'"),
+    ("PYTHONPATH", None, "Estimator", "No module named 'numpy'"),
     # This interpreter finds its prefix beside libpython (measured): PYTHONHOME unset works...
     ("PYTHONHOME", None, "FlexibleRobot", None),
     # ...and a wrong one stops the interpreter before any module loads.
     ("PYTHONHOME", "/nonexistent", "FlexibleRobot", "No module named 'encodings'"),
 ]
+
+
+def _home_of_the_standard_library_only(folder: Path) -> Path:
+    """A ``PYTHONHOME`` with this interpreter's standard library and an empty site-packages.
+
+    Without ``PYTHONPATH`` the embedded interpreter still sees its home's own site-packages,
+    which may hold numpy (this machine's does): this home shows what a user whose
+    interpreter lacks the FMUs' packages sees.
+    """
+    stdlib = Path(sysconfig.get_paths()["stdlib"])
+    home = folder / "home"
+    library = home / stdlib.relative_to(sys.base_prefix)
+    library.mkdir(parents=True)
+    for entry in stdlib.iterdir():
+        if entry.name != "site-packages":
+            (library / entry.name).symlink_to(entry)
+    (library / "site-packages").mkdir()
+    return home
 
 
 @pytest.mark.parametrize("variable, value, model, message", WITHOUT,
@@ -99,6 +120,8 @@ def test_without_each_variable_the_host_shows_what_the_readme_names(host, built_
     environment = {k: v for k, v in python_environment().items() if k != variable}
     if value is not None:
         environment[variable] = value
+    if variable == "PYTHONPATH":
+        environment["PYTHONHOME"] = str(_home_of_the_standard_library_only(tmp_path))
     result = run_host(host, config, environment)
     if message is None:
         assert result.returncode == 0, result.stderr

@@ -1,12 +1,13 @@
-"""Fast, exact evaluation of the project's scikit-fuzzy Mamdani systems (no pythonfmu).
+"""Two-input Mamdani systems: defined as plain data, evaluated exactly and fast (no pythonfmu).
 
-The systems are *defined* with ``skfuzzy.control`` (membership functions and rule base are
-the single source of truth); :class:`TwoInputMamdani` reads them from the ControlSystem and
-evaluates min/max/centroid inference in closed form, about a thousand times faster than a
-``ControlSystemSimulation`` step.
+A :class:`TwoInputSystem` holds the triangular sets (:class:`TriangularVariable`) and the
+rule table; :class:`TwoInputMamdani` evaluates its min/max/centroid inference in closed
+form, about a thousand times faster than a scikit-fuzzy ``ControlSystemSimulation`` step
+(which the tests use as an independent implementation, with the same sampled membership
+functions).  Nothing here imports scikit-fuzzy: the FMUs need numpy only.
 """
 
-from .definitions import triangular_variable
+from .definitions import TriangularVariable, TwoInputSystem
 from .mamdani import PiecewiseLinear, TwoInputMamdani
 
-__all__ = ["PiecewiseLinear", "TwoInputMamdani", "triangular_variable"]
+__all__ = ["PiecewiseLinear", "TriangularVariable", "TwoInputMamdani", "TwoInputSystem"]

@@ -1,16 +1,15 @@
-"""Closed-form min/max/centroid inference for two-input scikit-fuzzy systems.
+"""Closed-form min/max/centroid inference for two-input Mamdani systems.
 
-``skfuzzy.control`` represents every membership function by its samples on the variable's
-universe and interpolates linearly between them, so each one *is* a piecewise-linear
-function; :class:`PiecewiseLinear` keeps just its vertices.  With rule strengths
-``c_j = max over rules (min(μ_a, μ_b))`` per output term, the aggregated output
-``μ(y) = max_j min(c_j, MF_j(y))`` is again piecewise linear; its breakpoints are the
-vertices, the cut points ``MF_j(y) = c_j`` and the crossings of the clipped terms, all
-found in closed form, so the centroid ``∫yμ / ∫μ`` is exact.
+Every membership function is piecewise linear: sampled on its universe and linear between
+the samples, as scikit-fuzzy represents it; :class:`PiecewiseLinear` keeps its vertices.
+With rule strengths ``c_j = max over rules (min(μ_a, μ_b))`` per output term, the
+aggregated output ``μ(y) = max_j min(c_j, MF_j(y))`` is again piecewise linear; its
+breakpoints are the vertices, the cut points ``MF_j(y) = c_j`` and the crossings of the
+clipped terms, all found in closed form, so the centroid ``∫yμ / ∫μ`` is exact.
 
-skfuzzy itself adds the cut points to a sampled universe but not the crossings of two
-clipped terms, so it agrees with the exact centroid to the resolution of that universe
-(the tests bound the difference).
+scikit-fuzzy itself adds the cut points to the sampled output universe but not the
+crossings of two clipped terms, so it agrees with the exact centroid to the resolution of
+that universe (the tests bound the difference).
 """
 
 from __future__ import annotations
@@ -20,12 +19,8 @@ from dataclasses import dataclass
 import math
 
 import numpy as np
-from skfuzzy.control.antecedent_consequent import accumulation_max
 
 _COLLINEAR = 1e-9
-
-#: Accumulations equal to the maximum: skfuzzy's default wraps np.fmax.
-_MAX_ACCUMULATIONS = (np.fmax, accumulation_max)
 
 
 @dataclass(frozen=True)
@@ -96,62 +91,35 @@ class _Partition:
         return found
 
 
-def _term_functions(variable) -> dict[str, PiecewiseLinear]:
-    return {label: PiecewiseLinear.from_samples(variable.universe, term.mf)
-            for label, term in variable.terms.items()}
-
-
 class TwoInputMamdani:
-    """Evaluate a two-input, one-output skfuzzy ``ControlSystem`` exactly and fast.
+    """Evaluate a :class:`.definitions.TwoInputSystem` exactly and fast.
 
     Parameters
     ----------
-    system : skfuzzy.control.ControlSystem
-        Rules of the form ``IF first is A AND second is B THEN output is C`` with the
-        default ``fmin`` conjunction, ``fmax`` accumulation and centroid defuzzification.
-    first, second, output : str
-        Labels of the two antecedents and the consequent.
+    system : TwoInputSystem
+        Its triangular sets and rules (min conjunction, max aggregation, centroid).
 
     Raises
     ------
     ValueError
-        If the system is not of that form, or an output interval is covered by more than
-        two terms (the closed-form centroid handles at most two overlapping terms).
+        If an output interval is covered by more than two sets (the closed-form centroid
+        handles at most two overlapping terms).
     """
 
-    def __init__(self, system, first: str, second: str, output: str):
-        variables = {}
-        rules = {}
-        for rule in system.rules:
-            antecedent = rule.antecedent
-            if getattr(antecedent, "kind", None) != "and" or rule.and_func is not np.fmin:
-                raise ValueError(f"rule {rule} is not an fmin AND of two terms")
-            consequents = rule.consequent
-            if len(consequents) != 1 or consequents[0].weight != 1.0:
-                raise ValueError(f"rule {rule} must have one unweighted consequent")
-            terms = {t.parent.label: t for t in (antecedent.term1, antecedent.term2)}
-            if set(terms) != {first, second}:
-                raise ValueError(f"rule {rule} does not combine {first} and {second}")
-            out_term = consequents[0].term
-            if out_term.parent.label != output:
-                raise ValueError(f"rule {rule} does not conclude on {output}")
-            for t in (*terms.values(), out_term):
-                variables[t.parent.label] = t.parent
-            rules[(terms[first].label, terms[second].label)] = out_term.label
-        self.rules = rules
-        consequent = variables[output]
-        if (consequent.defuzzify_method != "centroid"
-                or consequent.accumulation_method not in _MAX_ACCUMULATIONS):
-            raise ValueError(f"{output} must use fmax accumulation and centroid defuzzification")
-        self._first = _Partition(_term_functions(variables[first]))
-        self._second = _Partition(_term_functions(variables[second]))
-        self._output = _Partition(_term_functions(consequent))
+    def __init__(self, system):
+        self.rules = dict(system.rules)
+        self._first = _Partition(system.first.functions())
+        self._second = _Partition(system.second.functions())
+        self._output = _Partition(system.output.functions())
         if any(len(pieces) > 2 for pieces in self._output.pieces):
-            raise ValueError(f"more than two terms of {output} overlap")
+            raise ValueError(f"more than two sets of {system.output.label} overlap")
+        first_index = {label: i for i, label in enumerate(self._first.labels)}
+        second_index = {label: i for i, label in enumerate(self._second.labels)}
         out_index = {label: i for i, label in enumerate(self._output.labels)}
         # _table[a][b]: index of the output term of the rule (a, b), or None.
-        self._table = [[out_index[rules[(la, lb)]] if (la, lb) in rules else None
-                        for lb in self._second.labels] for la in self._first.labels]
+        self._table = [[None] * len(second_index) for _ in first_index]
+        for (a, b), out in self.rules.items():
+            self._table[first_index[a]][second_index[b]] = out_index[out]
         self._intervals = tuple(_Interval(lo, hi, pieces) for lo, hi, pieces in
                                 zip(self._output.breaks, self._output.breaks[1:],
                                     self._output.pieces))
