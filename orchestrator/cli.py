@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import importlib
 import os
 from pathlib import Path
 import sys
@@ -112,7 +111,7 @@ def _run(args) -> int:
         from .master.concurrent_runs import run_concurrently
         results, interrupted = run_concurrently(
             package, ids, args.out, workers, lambda result: _ran(args, result),
-            on_start=lambda: importlib.import_module(".reporting.report", __package__), **options)
+            on_start=_start_summary_plotting, **options)
         for scenario_id in interrupted:
             print(f"{scenario_id:16} interrupted -> {args.out / scenario_id}")
         if interrupted:
@@ -129,6 +128,12 @@ def _run(args) -> int:
         print(f"\nsummary written to {summary}\n")
         print(summary.read_text(encoding="utf-8").split("![")[0])
     return 1 if any(r.error is not None for r in results) else 0
+
+
+def _start_summary_plotting():
+    """While the workers start: the process that will draw the summary's figure 8."""
+    from .reporting import plot_process
+    plot_process.start(1)
 
 
 def _ran(args, result):

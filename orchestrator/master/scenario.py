@@ -15,13 +15,13 @@ from .fmu_slave import FmuSlave
 from .real_time import RealTimePacer
 from ..reporting.metrics import compute_metrics
 from ..reporting.observers import CsvRecorder, MemoryRecorder, ProgressBar
-from ..reporting.plots import PLOT_FILES, plot_run
+from ..reporting import plot_process
 from ..ssp_io.package import Scenario, extract_ssp, read_scenarios
 from ..ssp_io.system_structure import read_ssd
 
 DIVERGED = "diverged"
 #: What a run writes into its folder (a rerun refuses to mix with them without ``force``).
-RESULT_FILES = ("results.csv", "metrics.json", *PLOT_FILES, "arm.gif")
+RESULT_FILES = ("results.csv", "metrics.json", *plot_process.PLOT_FILES, "arm.gif")
 
 
 def claim_output(folder: Path, ours, force: bool = False):
@@ -149,7 +149,8 @@ def run_scenario(package: Path, scenario_id: str, out: Path, stop_time: float | 
                  step: float | None = None, algorithm: str = "gauss-seidel",
                  overrides: dict | None = None, csv_every: int = 1,
                  progress: bool | None = None, force: bool = False,
-                 real_time: float | None = None, observers=()) -> RunResult:
+                 real_time: float | None = None, observers=(),
+                 plot_processes: bool = True) -> RunResult:
     """Run one scenario of ``package`` and write ``out/<id>/``: results.csv, metrics.json, plots.
 
     Parameters
@@ -177,6 +178,12 @@ def run_scenario(package: Path, scenario_id: str, out: Path, stop_time: float | 
         clock (see :mod:`.real_time`); the metrics gain the deadline statistics.
     observers : sequence, optional
         Told of every point besides the recorders (a progress display of several runs).
+    plot_processes : bool
+        Have the figures drawn by this process's plot processes, started as the stepping
+        begins so that they import matplotlib meanwhile on another core (see
+        :mod:`..reporting.plot_process`); without, they are drawn here after the run.  Where
+        other runs keep every core busy (the workers of :mod:`.concurrent_runs`), the plot
+        processes' imports would only add work.
 
     Returns
     -------
@@ -200,6 +207,8 @@ def run_scenario(package: Path, scenario_id: str, out: Path, stop_time: float | 
     observers = [CsvRecorder(folder / "results.csv", every=csv_every, source=memory),
                  ProgressBar(scenario_id, disable=None if progress is None else not progress,
                              live=None if pacer is None else pacer.live), *observers]
+    if plot_processes:
+        observers.append(plot_process.StartsWithTheRun())
     scenario, metrics, error, memory = simulate_scenario(package, scenario_id, stop_time, step,
                                                          algorithm, overrides, observers, pacer,
                                                          memory)
@@ -207,7 +216,8 @@ def run_scenario(package: Path, scenario_id: str, out: Path, stop_time: float | 
     _write_metrics(folder, metrics)  # before the plots: whatever happens to them, it is kept
     files = [f for f in (folder / "results.csv", folder / "metrics.json") if f.exists()]
     if len(memory.table) > 1:
-        files += plot_run(memory, folder, f"{scenario_id}: {scenario.description}")
+        files += plot_process.plot_run(memory, folder, f"{scenario_id}: {scenario.description}",
+                                       plot_processes)
     metrics["timings"]["report"] = clock.perf_counter() - began
     _write_metrics(folder, metrics)
     result = RunResult(scenario_id, folder, metrics, error, files, memory, scenario.description)

@@ -60,6 +60,19 @@ class MemoryRecorder:
     def column(self, name: str) -> np.ndarray:
         return self.table[:, self.columns.index(name)]
 
+    def __reduce__(self):
+        # The recorded rows only, not the rows preallocated for a run that stopped early.
+        return _recorded, (self.every, self.columns, self.table)
+
+
+def _recorded(every: int, columns: list, table: np.ndarray) -> MemoryRecorder:
+    """A :class:`MemoryRecorder` holding ``table`` (how one is unpickled)."""
+    recorder = MemoryRecorder(every)
+    recorder.columns = columns
+    recorder._table = table
+    recorder._rows = len(table)
+    return recorder
+
 
 class CsvRecorder:
     """Streams every ``every``-th point to a CSV file, through a formatting process.

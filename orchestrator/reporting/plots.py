@@ -1,7 +1,12 @@
-"""PNG plots of a run and the combined figure in the layout of the paper's Fig. 8."""
+"""PNG plots of a run and the combined figure in the layout of the paper's Fig. 8.
+
+The master has them drawn by its :mod:`.plot_process` es, which import this module (and
+matplotlib) while it steps.
+"""
 
 from __future__ import annotations
 
+import io
 from pathlib import Path
 
 import matplotlib
@@ -11,10 +16,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402  (the backend must be chosen first)
 
 from .metrics import DEFLECTIONS, REFERENCE, TIP, TORQUES, tracking_error  # noqa: E402
+from .plot_process import PLOT_FILES  # noqa: E402
 
-
-#: The files :func:`plot_run` writes.
-PLOT_FILES = ("path.png", "tracking_error.png", "deflections.png", "torques.png", "adaptation.png")
 #: At most about this many points of a tip path are drawn (a 42 s run at 1 ms: every 5th,
 #: still 200 points a second, a hundred per period of the arm's first mode, 2 Hz).
 PATH_POINTS = 10_000
@@ -76,30 +79,35 @@ def _save(figure, path: Path) -> Path:
     return path
 
 
-def plot_run(recorder, folder: Path, title: str) -> list[Path]:
-    """Write path.png, tracking_error.png, deflections.png, torques.png, adaptation.png."""
-    time = recorder.column("time")
-    files = []
+def warm_up():
+    """Draw a small figure to memory: the first figure's fonts and renderer, loaded ahead."""
+    figure, axes = plt.subplots(figsize=(1, 1))
+    axes.plot([0.0, 1.0], lw=0.8, label="λ α θ")
+    axes.set_title("e(t) [m]", fontsize=9)
+    axes.legend(fontsize=7)
+    figure.savefig(io.BytesIO(), format="png", dpi=110)
+    plt.close(figure)
+
+
+def _path_figure(recorder, title):
     figure, axes = plt.subplots(figsize=(5.5, 5.5))
     _draw_path(axes, recorder, title)
-    files.append(_save(figure, folder / "path.png"))
+    return figure
 
-    series = [("tracking_error.png", "tracking error e(t) [m]", [("e", tracking_error(recorder))]),
-              ("deflections.png", "tip deflection [m]",
-               [(c.split(".")[1], recorder.column(c)) for c in DEFLECTIONS]),
-              ("torques.png", "joint torque [N·m]",
-               [(c.split(".")[1], recorder.column(c)) for c in TORQUES])]
-    for name, label, curves in series:
-        figure, axes = plt.subplots(figsize=(7, 3))
-        for curve_label, values in curves:
-            axes.plot(*envelope(time, values), lw=0.8, label=curve_label)
-        axes.set_xlabel("t [s]")
-        axes.set_ylabel(label)
-        axes.set_title(title, fontsize=9)
-        axes.grid(alpha=0.3)
-        axes.legend(fontsize=7)
-        files.append(_save(figure, folder / name))
 
+def _series_figure(label, curves, time, title):
+    figure, axes = plt.subplots(figsize=(7, 3))
+    for curve_label, values in curves:
+        axes.plot(*envelope(time, values), lw=0.8, label=curve_label)
+    axes.set_xlabel("t [s]")
+    axes.set_ylabel(label)
+    axes.set_title(title, fontsize=9)
+    axes.grid(alpha=0.3)
+    axes.legend(fontsize=7)
+    return figure
+
+
+def _adaptation_figure(recorder, time, title):
     figure, (top, bottom) = plt.subplots(2, 1, figsize=(7, 4), sharex=True)
     top.plot(*envelope(time, recorder.column("controller.lambda")), lw=0.8)
     top.set_ylabel("FLS λ")
@@ -109,8 +117,33 @@ def plot_run(recorder, folder: Path, title: str) -> list[Path]:
     top.set_title(title, fontsize=9)
     for axes in (top, bottom):
         axes.grid(alpha=0.3)
-    files.append(_save(figure, folder / "adaptation.png"))
-    return files
+    return figure
+
+
+def _run_figure(name, recorder, title):
+    time = recorder.column("time")
+    if name == "path.png":
+        return _path_figure(recorder, title)
+    if name == "tracking_error.png":
+        return _series_figure("tracking error e(t) [m]", [("e", tracking_error(recorder))],
+                              time, title)
+    if name == "deflections.png":
+        return _series_figure("tip deflection [m]",
+                              [(c.split(".")[1], recorder.column(c)) for c in DEFLECTIONS],
+                              time, title)
+    if name == "torques.png":
+        return _series_figure("joint torque [N·m]",
+                              [(c.split(".")[1], recorder.column(c)) for c in TORQUES], time,
+                              title)
+    if name == "adaptation.png":
+        return _adaptation_figure(recorder, time, title)
+    raise ValueError(f"no figure {name!r} of a run; there are {', '.join(PLOT_FILES)}")
+
+
+def plot_run(recorder, folder: Path, title: str, names=PLOT_FILES) -> list[Path]:
+    """Write the figures ``names`` (by default all of path.png, tracking_error.png,
+    deflections.png, torques.png, adaptation.png) of ``recorder``'s run into ``folder``."""
+    return [_save(_run_figure(name, recorder, title), folder / name) for name in names]
 
 
 def plot_figure_8(recorders: dict, titles: dict, path: Path) -> Path:

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from .plots import plot_figure_8
+from . import plot_process
 
 TABLE_KEYS = [("rms_tracking_error", "RMS e [m]", "{:.4f}"), ("max_tracking_error", "max e [m]", "{:.4f}"),
               ("final_tracking_error", "final e [m]", "{:.4f}"),
@@ -85,7 +85,8 @@ def write_summary(results: list, out: Path) -> Path:
               "![Fig. 8 layout](figure_8.png)", ""]
     recorders = {r.scenario: r.recorder for r in results if r.recorder is not None
                  and len(r.recorder.table) > 1}
-    plot_figure_8(recorders, {r.scenario: r.description for r in results}, out / "figure_8.png")
+    plot_process.draw([("plot_figure_8", (recorders, {r.scenario: r.description for r in results},
+                                          out / "figure_8.png"))])
     path = out / "summary.md"
     path.write_text("\n".join(lines), encoding="utf-8")
     return path
