@@ -4,9 +4,9 @@ Each run is ``cosim run SCENARIO`` in a fresh process, as a user runs it.  Outsi
 = the process's wall time − the loop's (``timings.stepping`` of metrics.json): interpreter
 start-up, imports, FMU loading, initialisation, metrics, plots, files.  The CSV's cost =
 the loop's time writing every point − the loop's time writing none (``--csv-every`` beyond
-the run).  The plot processes' worth: the same run with its figures drawn in the master
-(``run_scenario(plot_processes=False)``, otherwise ``cosim run`` itself), whole process
-wall times side by side, since the plot processes' imports share the cores with the
+the run).  The plot process's worth: the same run with its figures drawn in the master
+(``run_scenario(plot_separately=False)``, otherwise ``cosim run`` itself), whole process
+wall times side by side, since the plot process's imports share the cores with the
 stepping.  Runs alternated ``--repeats`` times, medians.  Targets: outside ≤ 25 % of
 stepping; results.csv at every point ≤ 10 % of stepping.
 
@@ -27,20 +27,20 @@ import time
 
 OUTSIDE_TARGET, CSV_TARGET = 0.25, 0.10
 
-#: ``cosim`` with every run's figures drawn in the master, not by plot processes.
+#: ``cosim`` with every run's figures drawn in the master, not by its plot process.
 DRAWN_IN_THE_MASTER = """
 import functools, sys
 from flexible_robot_cosim.orchestrator import cli
 from flexible_robot_cosim.orchestrator.master import scenario
-scenario.run_scenario = functools.partial(scenario.run_scenario, plot_processes=False)
+scenario.run_scenario = functools.partial(scenario.run_scenario, plot_separately=False)
 sys.argv[0] = "cosim"
 cli.entry()
 """
 
 
-def run(scenario: str, out: Path, stop_time: float, csv_every: int, plot_processes=True):
+def run(scenario: str, out: Path, stop_time: float, csv_every: int, separately=True):
     cosim = shutil.which("cosim", path=str(Path(sys.executable).parent)) or "cosim"
-    command = [cosim] if plot_processes else [sys.executable, "-c", DRAWN_IN_THE_MASTER]
+    command = [cosim] if separately else [sys.executable, "-c", DRAWN_IN_THE_MASTER]
     started = time.perf_counter()
     subprocess.run([*command, "run", scenario, "--out", str(out), "--force", "--stop-time",
                     str(stop_time), "--csv-every", str(csv_every)], check=True,
@@ -62,7 +62,7 @@ def main():
             for _ in range(args.repeats):
                 full.append(run(scenario, Path(folder), args.stop_time, 1))
                 none.append(run(scenario, Path(folder), args.stop_time, steps + 1))
-                here.append(run(scenario, Path(folder), args.stop_time, 1, plot_processes=False))
+                here.append(run(scenario, Path(folder), args.stop_time, 1, separately=False))
             wall = statistics.median(w for w, _ in full)
             stepping = statistics.median(t["stepping"] for _, t in full)
             bare = statistics.median(t["stepping"] for _, t in none)
@@ -81,7 +81,7 @@ def main():
             stepping_here = statistics.median(t["stepping"] for _, t in here)
             print(f"  figures drawn in the master instead: process wall {wall_here:.2f} s, stepping "
                   f"{stepping_here:.2f} s, outside {wall_here - stepping_here:.2f} s = "
-                  f"{(wall_here - stepping_here) / stepping_here:.0%}; the plot processes save "
+                  f"{(wall_here - stepping_here) / stepping_here:.0%}; the plot process saves "
                   f"{wall_here - wall:.2f} s of the process wall ({(wall_here - wall) / wall_here:.1%})")
             cost = (stepping - bare) / bare
             print(f"  stepping with results.csv at every point {stepping:.2f} s, without {bare:.2f} s"

@@ -133,7 +133,7 @@ def _run(args) -> int:
 def _start_summary_plotting():
     """While the workers start: the process that will draw the summary's figure 8."""
     from .reporting import plot_process
-    plot_process.start(1)
+    plot_process.start()
 
 
 def _ran(args, result):

@@ -78,7 +78,7 @@ def _run_in_worker(package, scenario_id, out, options):
     progress = _QueueProgress(_worker["reports"], _worker["stop"])
     try:
         return run_scenario(package, scenario_id, out, progress=False, force=True,
-                            observers=[progress], plot_processes=False, **options)
+                            observers=[progress], plot_separately=False, **options)
     except KeyboardInterrupt:
         return scenario_id  # interrupted at a communication point, its files written
 

@@ -150,7 +150,7 @@ def run_scenario(package: Path, scenario_id: str, out: Path, stop_time: float | 
                  overrides: dict | None = None, csv_every: int = 1,
                  progress: bool | None = None, force: bool = False,
                  real_time: float | None = None, observers=(),
-                 plot_processes: bool = True) -> RunResult:
+                 plot_separately: bool = True) -> RunResult:
     """Run one scenario of ``package`` and write ``out/<id>/``: results.csv, metrics.json, plots.
 
     Parameters
@@ -178,12 +178,12 @@ def run_scenario(package: Path, scenario_id: str, out: Path, stop_time: float | 
         clock (see :mod:`.real_time`); the metrics gain the deadline statistics.
     observers : sequence, optional
         Told of every point besides the recorders (a progress display of several runs).
-    plot_processes : bool
-        Have the figures drawn by this process's plot processes, started as the stepping
-        begins so that they import matplotlib meanwhile on another core (see
+    plot_separately : bool
+        Have the figures drawn by this process's plot process, started as the stepping
+        begins so that it imports matplotlib meanwhile on another core (see
         :mod:`..reporting.plot_process`); without, they are drawn here after the run.  Where
         other runs keep every core busy (the workers of :mod:`.concurrent_runs`), the plot
-        processes' imports would only add work.
+        process's imports would only add work.
 
     Returns
     -------
@@ -207,7 +207,7 @@ def run_scenario(package: Path, scenario_id: str, out: Path, stop_time: float | 
     observers = [CsvRecorder(folder / "results.csv", every=csv_every, source=memory),
                  ProgressBar(scenario_id, disable=None if progress is None else not progress,
                              live=None if pacer is None else pacer.live), *observers]
-    if plot_processes:
+    if plot_separately:
         observers.append(plot_process.StartsWithTheRun())
     scenario, metrics, error, memory = simulate_scenario(package, scenario_id, stop_time, step,
                                                          algorithm, overrides, observers, pacer,
@@ -217,7 +217,7 @@ def run_scenario(package: Path, scenario_id: str, out: Path, stop_time: float | 
     files = [f for f in (folder / "results.csv", folder / "metrics.json") if f.exists()]
     if len(memory.table) > 1:
         files += plot_process.plot_run(memory, folder, f"{scenario_id}: {scenario.description}",
-                                       plot_processes)
+                                       plot_separately)
     metrics["timings"]["report"] = clock.perf_counter() - began
     _write_metrics(folder, metrics)
     result = RunResult(scenario_id, folder, metrics, error, files, memory, scenario.description)
