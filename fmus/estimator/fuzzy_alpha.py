@@ -34,7 +34,18 @@ def _four_levels(low, high):
 
 
 def alpha_system(alpha_max: float) -> TwoInputSystem:
-    """The α system for ``alpha_max`` > 1: inputs ``mean_in``, ``pz_in``; output ``alpha``."""
+    """The α system of Table I.
+
+    Parameters
+    ----------
+    alpha_max : float
+        Upper end of α's universe (> 1).
+
+    Returns
+    -------
+    TwoInputSystem
+        Inputs ``mean_in``, ``pz_in``; output ``alpha``.
+    """
     return TwoInputSystem(
         TriangularVariable("mean_in", 0.0, 1.0, INPUT_SAMPLES, _four_levels(0.0, 1.0)),
         TriangularVariable("pz_in", 0.0, 1.0, INPUT_SAMPLES, _four_levels(0.0, 1.0)),

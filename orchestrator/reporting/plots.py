@@ -1,7 +1,7 @@
 """PNG plots of a run and the combined figure in the layout of the paper's Fig. 8.
 
-The master has them drawn by its :mod:`.plot_process` es, which import this module (and
-matplotlib) while it steps.
+A single run's master has them drawn by its :mod:`.plot_process`, which imports this
+module (and matplotlib) while the master steps.
 """
 
 from __future__ import annotations
@@ -80,7 +80,8 @@ def _save(figure, path: Path) -> Path:
 
 
 def warm_up():
-    """Draw a small figure to memory: the first figure's fonts and renderer, loaded ahead."""
+    """Draw a small figure to memory, so that the first real figure finds its fonts and the
+    renderer loaded."""
     figure, axes = plt.subplots(figsize=(1, 1))
     axes.plot([0.0, 1.0], lw=0.8, label="λ α θ")
     axes.set_title("e(t) [m]", fontsize=9)
@@ -141,8 +142,25 @@ def _run_figure(name, recorder, title):
 
 
 def plot_run(recorder, folder: Path, title: str, names=PLOT_FILES) -> list[Path]:
-    """Write the figures ``names`` (by default all of path.png, tracking_error.png,
-    deflections.png, torques.png, adaptation.png) of ``recorder``'s run into ``folder``."""
+    """Write figures of ``recorder``'s run into ``folder``.
+
+    Parameters
+    ----------
+    recorder : MemoryRecorder
+        The run's points.
+    folder : Path
+        Where the PNG files are written.
+    title : str
+        Each figure's title.
+    names : sequence of str
+        The figures, of path.png, tracking_error.png, deflections.png, torques.png and
+        adaptation.png (:data:`.plot_process.PLOT_FILES`, all by default).
+
+    Returns
+    -------
+    list of Path
+        The files written, in the order of ``names``.
+    """
     return [_save(_run_figure(name, recorder, title), folder / name) for name in names]
 
 

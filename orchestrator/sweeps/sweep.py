@@ -171,11 +171,13 @@ def run_sweep(package: Path, tasks: list, out: Path, stop_time=None, step=None,
     Parameters
     ----------
     workers : int, optional
-        Worker processes of the local cluster (default: one per core).
+        Worker processes of the local cluster (default: one per core this process may use).
     scheduler : str, optional
         Address of an existing Dask scheduler; then ``workers`` is not used.
     """
     from dask.distributed import Client, LocalCluster, as_completed
+
+    from ..master.concurrent_runs import default_workers
 
     varied_names = [name for name, _ in tasks[0].varied] if tasks else []
     runs = RunsFile(out / "runs.csv", varied_names, any(t.condition for t in tasks))
@@ -185,8 +187,10 @@ def run_sweep(package: Path, tasks: list, out: Path, stop_time=None, step=None,
     if pending:
         cluster = None
         if scheduler is None:
-            cluster = LocalCluster(n_workers=workers or os.cpu_count(), threads_per_worker=1,
-                                   processes=True, dashboard_address=None)
+            # dashboard_address=None does not disable the dashboard (dask/distributed#8136):
+            # a random port, so that a second cluster does not warn that 8787 is in use.
+            cluster = LocalCluster(n_workers=workers or default_workers(), threads_per_worker=1,
+                                   processes=True, dashboard_address=":0")
         client = Client(scheduler or cluster)
         try:
             payload = client.scatter(Path(package).read_bytes(), broadcast=True)

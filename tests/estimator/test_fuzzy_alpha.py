@@ -6,7 +6,7 @@ import pytest
 from flexible_robot_cosim.fmus.estimator import FuzzyAlpha, alpha_system
 from flexible_robot_cosim.fmus.estimator.fuzzy_alpha import LEVELS, TABLE_I
 
-from ..fuzzy_inference.scikit_fuzzy import simulate, vertices
+from ..fuzzy_inference.scikit_fuzzy import functions, sampled_sets, simulate
 
 
 @pytest.mark.parametrize("alpha_max", [1.2, 1.5])
@@ -21,12 +21,10 @@ def test_fast_alpha_agrees_with_skfuzzy_control(alpha_max):
 
 @pytest.mark.parametrize("alpha_max", [1.2, 1.5, 1.0001, *np.random.default_rng(6).uniform(1, 11, 20)])
 def test_the_sets_are_skfuzzys_sampled_triangles_exactly(alpha_max):
-    """Vertex for vertex, as skfuzzy's trimf on the same universe gives them (to the bit)."""
+    """As skfuzzy's trimf samples them on the same universe, reduced as the FMU reduced
+    them when it read a skfuzzy system: equal to the bit."""
     system = alpha_system(float(alpha_max))
-    functions = {(variable.label, term): (f.xs, f.ys)
-                 for variable in (system.first, system.second, system.output)
-                 for term, f in variable.functions().items()}
-    assert functions == vertices(system)
+    assert functions(system) == sampled_sets(system)
 
 
 def test_corners_are_the_centroids_of_the_end_sets():

@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from flexible_robot_cosim.fmus.fuzzy_controller import TABLE_II, VIBRATION_SYSTEM, VibrationFLS
+from flexible_robot_cosim.fmus.fuzzy_controller import VIBRATION_SYSTEM, VibrationFLS
 
-from ..fuzzy_inference.scikit_fuzzy import simulate, vertices
+from ..fuzzy_inference.scikit_fuzzy import functions, sampled_sets, simulate
 
 
 @pytest.fixture(scope="module")
@@ -39,11 +39,7 @@ def test_fast_lambda_agrees_with_skfuzzy_control(fls):
 
 
 def test_the_sets_are_skfuzzys_sampled_triangles_exactly():
-    functions = {(variable.label, term): (f.xs, f.ys)
-                 for variable in (VIBRATION_SYSTEM.first, VIBRATION_SYSTEM.second,
-                                  VIBRATION_SYSTEM.output)
-                 for term, f in variable.functions().items()}
-    assert functions == vertices(VIBRATION_SYSTEM)
+    assert functions(VIBRATION_SYSTEM) == sampled_sets(VIBRATION_SYSTEM)
 
 
 def test_inputs_beyond_the_universe_are_clipped(fls):
@@ -51,6 +47,8 @@ def test_inputs_beyond_the_universe_are_clipped(fls):
 
 
 def test_rule_table_is_table_two():
-    rules = VIBRATION_SYSTEM.rules
-    assert rules is TABLE_II and len(rules) == 9
-    assert sum(v == "PMAX" for v in rules.values()) == 4 and rules[("ZERO", "ZERO")] == "ZERO"
+    """Table II as printed (row δ₁, column δ₂: N, ZERO, P)."""
+    printed = {"N": ("PMAX", "PM", "PMAX"), "ZERO": ("PM", "ZERO", "PM"),
+               "P": ("PMAX", "PM", "PMAX")}
+    assert VIBRATION_SYSTEM.rules == {(d1, d2): out for d1, row in printed.items()
+                                      for d2, out in zip(("N", "ZERO", "P"), row)}

@@ -3,7 +3,7 @@
 :func:`control_system` makes a ``skfuzzy.control.ControlSystem`` of a
 :class:`TwoInputSystem` with skfuzzy's own pieces (``trimf`` on the sampled universe,
 ``Antecedent``/``Consequent``, ``Rule`` with ``&``, centroid); :func:`simulate` evaluates
-it with a ``ControlSystemSimulation``.
+it with a ``ControlSystemSimulation``; :func:`sampled_sets` reads its sampled sets back.
 """
 
 from __future__ import annotations
@@ -11,6 +11,8 @@ from __future__ import annotations
 import numpy as np
 import skfuzzy as fuzz
 from skfuzzy import control as ctrl
+
+from flexible_robot_cosim.fmus.shared.fuzzy_inference import PiecewiseLinear
 
 
 def _variable(kind, definition):
@@ -45,21 +47,18 @@ def simulate(system, points) -> list[float]:
     return found
 
 
-def vertices(system) -> dict:
-    """``{(variable, term): (xs, ys)}``: the vertices of skfuzzy's sampled sets of ``system``.
-
-    skfuzzy interpolates linearly between the samples of a set, so its membership function
-    is the polyline through the samples where the slope changes (and the two ends).
-    """
-    found = {}
+def sampled_sets(system) -> dict:
+    """``{(variable, term): PiecewiseLinear}`` of skfuzzy's own samples of each set of
+    ``system`` (its universe, ``trimf``), reduced to their vertices as the FMUs did when
+    they read their systems from skfuzzy."""
     control = control_system(system)
-    for variable in (*control.antecedents, *control.consequents):
-        x = variable.universe
-        for term, value in variable.terms.items():
-            y = value.mf
-            slopes = np.diff(y) / np.diff(x)
-            tolerance = 1e-9 * max(1.0, float(np.abs(slopes).max()))
-            keep = [0, *np.flatnonzero(np.abs(np.diff(slopes)) > tolerance) + 1, len(x) - 1]
-            found[(variable.label, term)] = (tuple(float(x[i]) for i in keep),
-                                             tuple(float(y[i]) for i in keep))
-    return found
+    return {(variable.label, term): PiecewiseLinear.from_samples(variable.universe, value.mf)
+            for variable in (*control.antecedents, *control.consequents)
+            for term, value in variable.terms.items()}
+
+
+def functions(system) -> dict:
+    """``{(variable, term): PiecewiseLinear}`` of ``system`` as the FMUs evaluate it."""
+    return {(variable.label, term): function
+            for variable in (system.first, system.second, system.output)
+            for term, function in variable.functions().items()}

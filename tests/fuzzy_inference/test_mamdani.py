@@ -8,9 +8,9 @@ import skfuzzy as fuzz
 
 from flexible_robot_cosim.fmus.shared.fuzzy_inference import (TriangularVariable, TwoInputMamdani,
                                                               TwoInputSystem)
-from flexible_robot_cosim.fmus.shared.fuzzy_inference import mamdani
+from flexible_robot_cosim.fmus.shared.fuzzy_inference import definitions, mamdani
 
-from .scikit_fuzzy import simulate, vertices
+from .scikit_fuzzy import functions, sampled_sets, simulate
 
 
 def test_a_triangle_is_skfuzzys_trimf_sampled_and_interpolated():
@@ -46,11 +46,19 @@ IRREGULAR = TwoInputSystem(
      ("pos", "high"): "big"})
 
 
-def test_the_sets_have_skfuzzys_vertices_exactly():
-    functions = {(variable.label, term): (f.xs, f.ys)
-                 for variable in (IRREGULAR.first, IRREGULAR.second, IRREGULAR.output)
-                 for term, f in variable.functions().items()}
-    assert functions == vertices(IRREGULAR)
+def test_the_sets_are_skfuzzys_sampled_triangles_exactly():
+    assert functions(IRREGULAR) == sampled_sets(IRREGULAR)
+
+
+def test_triangle_samples_are_skfuzzys_trimf_to_the_bit():
+    rng = np.random.default_rng(8)
+    for _ in range(300):
+        low, high = np.sort(rng.uniform(-10.0, 10.0, 2))
+        a, b, c = np.sort(rng.uniform(low, high, 3))
+        a, b, c = rng.choice([(a, b, c), (low, low, c), (a, high, high), (a, a, c), (a, c, c)])
+        x = np.union1d(np.linspace(low, high, int(rng.integers(2, 500))), [a, b, c])
+        assert np.array_equal(definitions._triangle_samples(x, float(a), float(b), float(c)),
+                              fuzz.trimf(x, [a, b, c]))
 
 
 def test_generic_path_agrees_with_skfuzzy_on_an_irregular_system():

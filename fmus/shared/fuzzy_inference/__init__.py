@@ -4,7 +4,7 @@ A :class:`TwoInputSystem` holds the triangular sets (:class:`TriangularVariable`
 rule table; :class:`TwoInputMamdani` evaluates its min/max/centroid inference in closed
 form, about a thousand times faster than a scikit-fuzzy ``ControlSystemSimulation`` step
 (which the tests use as an independent implementation, with the same sampled membership
-functions).  Nothing here imports scikit-fuzzy: the FMUs need numpy only.
+functions).  Nothing here imports scikit-fuzzy: this package needs numpy only.
 """
 
 from .definitions import TriangularVariable, TwoInputSystem

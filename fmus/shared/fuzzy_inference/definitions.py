@@ -51,7 +51,13 @@ class TriangularVariable:
                 raise ValueError(f"{self.label}.{term} = tri{(a, b, c)!r} is not a triangle")
 
     def functions(self) -> dict[str, PiecewiseLinear]:
-        """Each set's membership function, by term."""
+        """Each set's membership function.
+
+        Returns
+        -------
+        dict of str to PiecewiseLinear
+            By term, the polyline through the set's samples (the vertices only).
+        """
         corners = sorted({v for triangle in self.sets.values() for v in triangle})
         universe = np.union1d(np.linspace(self.low, self.high, self.samples), corners)
         return {term: PiecewiseLinear.from_samples(universe, _triangle_samples(universe, *abc))
