@@ -116,7 +116,8 @@ class PlotProcess:
     def __init__(self):
         self._child = subprocess.Popen(
             [sys.executable, "-P", "-m", __spec__.name], stdin=subprocess.PIPE,
-            stdout=subprocess.PIPE, bufsize=0, process_group=0, env={**os.environ, **_ONE_THREAD})
+            stdout=subprocess.PIPE, bufsize=0, process_group=0,
+            env={**os.environ, **_ONE_THREAD})
         os.set_blocking(self._child.stdin.fileno(), False)  # a stopped child must not block it
 
     @property
@@ -142,8 +143,8 @@ class PlotProcess:
         ------
         PlotProcessError
             If the child cannot take the job or does not answer it within ``timeout``
-            seconds (default :data:`ANSWER_TIMEOUT`); the child is ended then, as on any exception (an interruption
-            included), since its answer would no longer match a job.
+            seconds (default :data:`ANSWER_TIMEOUT`).  The child is ended then, as on any
+            exception (an interruption included): its answer would match no job.
         """
         deadline = time.monotonic() + (ANSWER_TIMEOUT if timeout is None else timeout)
         try:
