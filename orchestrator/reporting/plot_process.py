@@ -11,7 +11,8 @@ sends it the figures to draw in parts (:data:`RUN_PARTS`), which it draws at onc
 first itself and each other one in a forked copy of itself (whose imports are done), and
 waits for all.
 
-A job is a pickled list of ``(function of .plots, arguments)`` on the process's stdin; its
+A job is a pickled ``(working directory, list of (function of .plots, arguments))`` on the
+process's stdin (it makes the calls in the master's working directory of the moment); its
 answer a pickled list of ``(True, what the function returned)`` or ``(False, traceback)``
 on its stdout, each message preceded by its length (8 bytes, little-endian).  The process
 lives as long as the one that started it (it ends when its stdin closes) and serves each
@@ -148,28 +149,36 @@ class PlotProcess:
         """
         deadline = time.monotonic() + (ANSWER_TIMEOUT if timeout is None else timeout)
         try:
-            job = pickle.dumps(calls, protocol=pickle.HIGHEST_PROTOCOL)
+            job = pickle.dumps((os.getcwd(), calls), protocol=pickle.HIGHEST_PROTOCOL)
             _send(self._child.stdin.fileno(), job, deadline)
             answers = _read_message(self._child.stdout.fileno(), deadline)
             if not isinstance(answers, list) or len(answers) != len(calls):
                 raise PlotProcessError(f"an answer of {len(calls)} calls expected")
             return answers
-        except BaseException as error:
+        except PlotProcessError:
             self.close(kill=True)
-            if isinstance(error, Exception) and not isinstance(error, PlotProcessError):
-                raise PlotProcessError(f"{type(error).__name__}: {error}") from error
+            raise
+        except Exception as error:
+            self.close(kill=True)
+            raise PlotProcessError(f"{type(error).__name__}: {error}") from error
+        except BaseException:  # an interruption
+            self.close(kill=True)
             raise
 
     def close(self, kill: bool = False):
         """End the child: at once with ``kill``, else after the job it is drawing."""
         if kill and self.alive:
             self._child.kill()
+        self.close_pipes()
+        self._child.wait()
+
+    def close_pipes(self):
+        """Close this end of the pipes to the child (it ends when it reads their end)."""
         for stream in (self._child.stdin, self._child.stdout):
             try:
                 stream.close()
             except OSError:
                 pass
-        self._child.wait()
 
 
 _lock = threading.Lock()
@@ -181,8 +190,7 @@ def _forget_after_fork():
     global _lock, _process
     _lock = threading.Lock()
     if _process is not None:
-        for stream in (_process._child.stdin, _process._child.stdout):
-            stream.close()
+        _process.close_pipes()
         _process = None
 
 
@@ -267,9 +275,9 @@ def plot_run(recorder, folder: Path, title: str, separately: bool = True) -> lis
     if not separately:
         from . import plots
         return plots.plot_run(recorder, folder, title)
-    where = Path(folder).absolute()  # the plot process's working directory may differ
-    draw([("plot_run", (recorder, where, title, part)) for part in RUN_PARTS])
-    return [Path(folder) / name for name in PLOT_FILES]
+    folder = Path(folder)
+    draw([("plot_run", (recorder, folder, title, part)) for part in RUN_PARTS])
+    return [folder / name for name in PLOT_FILES]
 
 
 class StartsWithTheRun:
@@ -334,9 +342,10 @@ def serve(source: int, target: int):
     plots.warm_up()
     while True:
         try:
-            calls = _read_message(source)
+            directory, calls = _read_message(source)
         except PlotProcessError:  # the master closed the pipe
             return
+        os.chdir(directory)
         try:
             _send(target, pickle.dumps(_answers(plots, calls), protocol=pickle.HIGHEST_PROTOCOL))
         except OSError:  # the master is gone
