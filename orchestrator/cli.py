@@ -407,8 +407,9 @@ def entry():
     and flushing stdout and stderr.
     """
     code = main()
-    if "flexible_robot_cosim.orchestrator.master.extraction" in sys.modules:
-        sys.modules["flexible_robot_cosim.orchestrator.master.extraction"].remove_extractions()
+    extraction = sys.modules.get(f"{__package__}.master.extraction")
+    if extraction is not None:  # FMUs were unpacked
+        extraction.remove_extractions()
     sys.stdout.flush()
     sys.stderr.flush()
     os._exit(code)

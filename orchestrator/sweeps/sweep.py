@@ -10,18 +10,17 @@ from __future__ import annotations
 
 import csv
 from dataclasses import dataclass
-import hashlib
 import itertools
 import math
 import os
 from pathlib import Path
-import tempfile
 import time
 
 from tqdm import tqdm
 
 from ..errors import ConfigurationError
 from ..reporting.metrics import METRIC_NAMES
+from ..master.extraction import stored
 from ..master.scenario import simulate_scenario
 from ..master.standalone import parse_value
 
@@ -82,7 +81,6 @@ def sweep_tasks(scenarios, seeds: int, varied: dict | None = None) -> list[Sweep
             for scenario in scenarios for values in combinations for seed in range(1, seeds + 1)]
 
 
-_PACKAGES: dict[str, Path] = {}
 #: Tasks this worker process has run.
 _TASKS_RUN = [0]
 #: Columns of ``workers.csv``: which worker ran a task, as its how-manieth, its memory after
@@ -115,13 +113,7 @@ def run_task(package: bytes, task: SweepTask, stop_time=None, step=None) -> dict
 
 
 def _run_task(package: bytes, task: SweepTask, stop_time, step) -> dict:
-    digest = hashlib.sha256(package).hexdigest()
-    path = _PACKAGES.get(digest)
-    if path is None or not path.exists():  # one copy of the package per worker process
-        handle, name = tempfile.mkstemp(prefix="cosim_sweep_", suffix=".ssp")
-        with os.fdopen(handle, "wb") as stream:
-            stream.write(package)
-        path = _PACKAGES[digest] = Path(name)
+    path = stored(package, ".ssp")  # one copy of the package per worker process, removed at exit
     try:
         _, metrics, _, _ = simulate_scenario(path, task.scenario, stop_time, step,
                                              overrides=task.overrides)

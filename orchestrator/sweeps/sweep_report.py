@@ -148,14 +148,14 @@ def worker_lines(out: Path, window: int = 10) -> list[str]:
              f"worker's first and last {window} tasks (`workers.csv` has every task).", "",
              "| worker (pid) | tasks | memory first [MB] | memory last [MB] | "
              "task time first [s] | task time last [s] |", "|---|---|---|---|---|---|"]
+
+    def median(subset, column):
+        return float(np.median([float(r[column]) for r in subset]))
+
     for worker, tasks in by_worker.items():
         tasks.sort(key=lambda r: int(r["task_number"]))
         size = min(window, max(1, len(tasks) // 2))
         first, last = tasks[:size], tasks[-size:]
-
-        def median(subset, column):
-            return float(np.median([float(r[column]) for r in subset]))
-
         lines.append(f"| {worker} | {len(tasks)} | {median(first, 'rss_mb'):.1f} | "
                      f"{median(last, 'rss_mb'):.1f} | {median(first, 'task_time'):.3f} | "
                      f"{median(last, 'task_time'):.3f} |")

@@ -11,7 +11,7 @@ from flexible_robot_cosim.orchestrator.errors import OpenInputsWarning
 from flexible_robot_cosim.orchestrator.master.execution import Execution
 from flexible_robot_cosim.orchestrator.master.fmu_slave import FmuSlave
 from flexible_robot_cosim.orchestrator.master.scenario import component_parameters
-from flexible_robot_cosim.orchestrator.ssp_io.package import extract_ssp, list_scenarios
+from flexible_robot_cosim.orchestrator.ssp_io.package import extract_ssp, read_scenarios
 from flexible_robot_cosim.orchestrator.ssp_io.system_structure import read_ssd
 
 #: The connection left out: the estimator's model no longer hears the joint-2 torque.
@@ -53,10 +53,10 @@ class _InputReader:
 def test_the_fmu_keeps_the_start_value_of_an_open_input(request, tmp_path, algorithm,
                                                         package_fixture):
     package = _without_connection(request.getfixturevalue(package_fixture), tmp_path / "open.ssp")
-    scenario = next(s for s in list_scenarios(package) if s.id == "lqg-ekf")
     with tempfile.TemporaryDirectory() as folder:
         ssd = extract_ssp(package, Path(folder))
         structure = read_ssd(ssd)
+        scenario = next(s for s in read_scenarios(ssd.parent) if s.id == "lqg-ekf")
         parameters = component_parameters(structure, scenario, {"estimator.tau2": START})
         slaves = [FmuSlave(name, ssd.parent / c.source) for name, c in structure.components.items()]
         reader = _InputReader(next(s for s in slaves if s.name == "estimator"))
