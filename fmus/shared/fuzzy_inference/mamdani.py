@@ -107,7 +107,6 @@ class TwoInputMamdani:
     """
 
     def __init__(self, system):
-        self.rules = dict(system.rules)
         self._first = _Partition(system.first.functions())
         self._second = _Partition(system.second.functions())
         self._output = _Partition(system.output.functions())
@@ -118,7 +117,7 @@ class TwoInputMamdani:
         out_index = {label: i for i, label in enumerate(self._output.labels)}
         # _table[a][b]: index of the output term of the rule (a, b), or None.
         self._table = [[None] * len(second_index) for _ in first_index]
-        for (a, b), out in self.rules.items():
+        for (a, b), out in system.rules.items():
             self._table[first_index[a]][second_index[b]] = out_index[out]
         self._intervals = tuple(_Interval(lo, hi, pieces) for lo, hi, pieces in
                                 zip(self._output.breaks, self._output.breaks[1:],
