@@ -218,9 +218,19 @@ def _simulate(args) -> int:
     return 0
 
 
+class _DefaultsOnceFormatter(argparse.ArgumentDefaultsHelpFormatter):
+    """Appends "(default: VALUE)" to an option's help unless the help states its default itself
+    (an option whose default is None says what that means, e.g. "(default: one per core)")."""
+
+    def _get_help_string(self, action):
+        if "(default:" in (action.help or ""):
+            return action.help
+        return super()._get_help_string(action)
+
+
 def make_parser() -> argparse.ArgumentParser:
     """The argument parser of ``cosim`` (every option with its default)."""
-    formatter = argparse.ArgumentDefaultsHelpFormatter
+    formatter = _DefaultsOnceFormatter
     parser = argparse.ArgumentParser(
         prog="cosim", formatter_class=formatter,
         description="Flexible-robot co-simulation: build the FMUs and run them. Exit codes: 0 "
@@ -234,7 +244,7 @@ def make_parser() -> argparse.ArgumentParser:
         command.add_argument("--fmi-version", type=int, choices=sorted(FMI_VERSIONS),
                              default=default,
                              help="the FMUs of FMI 2.0 (BUILD_DIR/fmus) or FMI 3.0 "
-                                  "(BUILD_DIR/fmus3)" + ("" if default else "; default: both"))
+                                  "(BUILD_DIR/fmus3)" + ("" if default else " (default: both)"))
 
     build = commands.add_parser("build", formatter_class=formatter,
                                 help="build the FMUs, FMI 2.0 into BUILD_DIR/fmus/<Model>.fmu and "
@@ -271,9 +281,9 @@ def make_parser() -> argparse.ArgumentParser:
                                   "core)")
         command.add_argument("--scheduler", default=None, metavar="ADDRESS",
                              help="run on an existing Dask scheduler (e.g. tcp://host:8786) "
-                                  "instead")
+                                  "instead (default: a local cluster of --workers processes)")
         command.add_argument("--stop-time", type=float, default=None,
-                             help="stop time [s] (default 42)")
+                             help="stop time [s] (default: the SSD's default experiment, 42 s)")
 
     exporting = commands.add_parser("export", formatter_class=formatter,
                                     help="write the FMUs, the SSP, the parameter sets and a README "
@@ -299,7 +309,8 @@ def make_parser() -> argparse.ArgumentParser:
     run.add_argument("--algorithm", choices=["gauss-seidel", "jacobi"], default="gauss-seidel",
                      help="exchange ordering")
     run.add_argument("--set", action="append", default=[], metavar="INSTANCE.PARAMETER=VALUE",
-                     help="override a parameter after the scenario's (repeatable)")
+                     help="override a parameter after the scenario's; repeatable (default: "
+                          "none)")
     run.add_argument("--out", type=Path, default=Path("results"),
                      help="results folder; a run writes OUT/<scenario>/")
     run.add_argument("--csv-every", type=int, default=1,
@@ -313,7 +324,8 @@ def make_parser() -> argparse.ArgumentParser:
                      metavar="FACTOR",
                      help="pace the run so that simulated time advances FACTOR times as fast as "
                           "the wall clock (FACTOR 1 when omitted); metrics.json gains the "
-                          "deadline statistics (see README)")
+                          "deadline statistics (see README) (default: not paced, as fast as "
+                          "it runs)")
     run.add_argument("--animate", action="store_true",
                      help="also write OUT/<scenario>/arm.gif (see 'cosim animate'; needs every "
                           "point in results.csv)")
@@ -326,9 +338,11 @@ def make_parser() -> argparse.ArgumentParser:
     sweep.add_argument("scenarios", metavar="SCENARIO[,SCENARIO...]",
                        help="comma-separated scenario ids")
     sweep.add_argument("--vary", action="append", default=[], metavar="INSTANCE.PARAMETER=V1,V2",
-                       help="values to sweep (repeatable; every combination is run)")
+                       help="values to sweep; repeatable, every combination is run (default: "
+                            "none, only the seeds vary)")
     add_dask_options(sweep)
-    sweep.add_argument("--step", type=float, default=None, help="communication step [s] (default 1 ms)")
+    sweep.add_argument("--step", type=float, default=None,
+                       help="communication step [s] (default: the SSD's, 1 ms)")
     sweep.add_argument("--out", type=Path, default=Path("sweep"),
                        help="folder of runs.csv (resumed when present), summary.md, box plots")
     add_package_option(sweep)
@@ -365,8 +379,11 @@ def make_parser() -> argparse.ArgumentParser:
     simulate.add_argument("--stop-time", type=float, default=10.0, help="stop time [s]")
     simulate.add_argument("--step", type=float, default=1e-3, help="communication step [s]")
     simulate.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
-                          help="start value of a parameter or input (repeatable)")
-    simulate.add_argument("--out", type=Path, default=None, help="CSV file for the results")
+                          help="start value of a parameter or input; repeatable (default: "
+                               "none, the FMU's start values)")
+    simulate.add_argument("--out", type=Path, default=None,
+                          help="CSV file for the results (default: none, only the final state "
+                               "is printed)")
     simulate.add_argument("--build-dir", type=Path, default=DEFAULT_BUILD_DIR,
                           help="root folder of the build products")
     add_version_option(simulate)

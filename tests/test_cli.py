@@ -1,12 +1,14 @@
 """The ``cosim`` command line: build, simulate, errors."""
 
+import argparse
+import re
 import subprocess
 import sys
 
 import numpy as np
 import pytest
 
-from flexible_robot_cosim.orchestrator.cli import main
+from flexible_robot_cosim.orchestrator.cli import main, make_parser
 from flexible_robot_cosim.orchestrator.master.standalone import parse_assignments
 
 
@@ -65,6 +67,32 @@ def test_help_lists_options_with_defaults():
     result = subprocess.run([sys.executable, "-m", "flexible_robot_cosim.orchestrator", "simulate", "--help"],
                             capture_output=True, text=True, check=True)
     assert "--stop-time" in result.stdout and "default: 10.0" in result.stdout
+
+
+def _help_entries():
+    """(command, option, its entry of ``cosim COMMAND --help`` on one line) of every option of
+    ``cosim`` and of its subcommands that has a default to show."""
+    parser = make_parser()
+    commands = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    parsers = {"cosim": parser} | {f"cosim {name}": sub for name, sub in commands.choices.items()}
+    for command, each in parsers.items():
+        for action in each._actions:
+            has_default = action.option_strings or action.nargs in ("?", "*")
+            if not has_default or action.default is argparse.SUPPRESS:
+                continue  # a required positional, -h, the subcommands
+            formatter = each.formatter_class(prog=each.prog, width=1000)
+            formatter.add_argument(action)
+            yield command, action.dest, " ".join(formatter.format_help().split())
+
+
+def test_help_shows_every_default_once_and_in_words():
+    entries = list(_help_entries())
+    assert {command for command, _, _ in entries} >= {"cosim", "cosim run", "cosim sweep"}
+    wrong = [f"{command} {option}: {entry}" for command, option, entry in entries
+             if len(re.findall(r"\(default\b|\bdefault:", entry)) != 1
+             or entry.count("(default: ") != 1
+             or "(default: None)" in entry or "(default: [])" in entry]
+    assert not wrong, "\n".join(wrong)
 
 
 def _modules_after(argv) -> set:

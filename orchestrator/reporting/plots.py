@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import io
 from pathlib import Path
+import textwrap
 
 import matplotlib
 import numpy as np
@@ -69,12 +70,17 @@ def _draw_path(axes, recorder, title):
 _MARGINS = {(5.5, 5.5): dict(left=0.15, right=0.97, bottom=0.09, top=0.94),
             (7, 3): dict(left=0.12, right=0.98, bottom=0.16, top=0.90),
             (7, 4): dict(left=0.12, right=0.98, bottom=0.12, top=0.93, hspace=0.12),
-            (9, 9): dict(left=0.08, right=0.98, bottom=0.06, top=0.96, wspace=0.25, hspace=0.2)}
+            (9, 9): dict(left=0.08, right=0.98, bottom=0.06, top=0.94, wspace=0.25, hspace=0.25)}
+
+
+def _laid_out(figure):
+    """``figure`` with the margins of its size."""
+    figure.subplots_adjust(**_MARGINS[tuple(figure.get_size_inches().round(2))])
+    return figure
 
 
 def _save(figure, path: Path) -> Path:
-    figure.subplots_adjust(**_MARGINS[tuple(figure.get_size_inches().round(2))])
-    figure.savefig(path, dpi=110)
+    _laid_out(figure).savefig(path, dpi=110)
     plt.close(figure)
     return path
 
@@ -164,14 +170,48 @@ def plot_run(recorder, folder: Path, title: str, names=PLOT_FILES) -> list[Path]
     return [_save(_run_figure(name, recorder, title), folder / name) for name in names]
 
 
-def plot_figure_8(recorders: dict, titles: dict, path: Path) -> Path:
-    """2×2 end-effector paths, as the paper's Fig. 8 (a)–(d); missing runs stay empty."""
-    layout = ["lqg-ekf", "lqg-flaekf", "fls-lqg-ekf", "fls-lqg-flaekf"]
+#: The scenarios of the paper's Fig. 8 (a)–(d), row by row.
+FIGURE_8_LAYOUT = ("lqg-ekf", "lqg-flaekf", "fls-lqg-ekf", "fls-lqg-flaekf")
+#: Characters of a line of a Fig. 8 panel's title: at fontsize 9, fewer than the 3.6 in of a
+#: panel's width holds.
+PANEL_TITLE_CHARACTERS = 48
+
+
+def _panel_title(scenario: str, description: str) -> str:
+    """A Fig. 8 panel's title in two lines, "lqg-ekf: Fig. 8 (a)" over "LQG dynamic regulator
+    with EKF", each wrapped to a panel's width; a description without a "LABEL: " goes under
+    the scenario id."""
+    label, _, rest = description.partition(": ")
+    lines = [f"{scenario}: {label}", rest] if rest else [scenario, description]
+    return "\n".join(textwrap.fill(line, PANEL_TITLE_CHARACTERS) for line in lines)
+
+
+def figure_8(recorders: dict, titles: dict):
+    """2×2 end-effector paths, as the paper's Fig. 8 (a)–(d), laid out as saved; missing runs
+    stay empty.
+
+    Parameters
+    ----------
+    recorders : dict
+        A :class:`~.observers.MemoryRecorder` of each scenario run, by scenario id.
+    titles : dict
+        The description of each scenario, by scenario id.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The figure (a pyplot figure: the caller closes it).
+    """
     figure, grid = plt.subplots(2, 2, figsize=(9, 9))
-    for scenario, axes in zip(layout, grid.ravel()):
+    for scenario, axes in zip(FIGURE_8_LAYOUT, grid.ravel()):
         if scenario in recorders:
-            _draw_path(axes, recorders[scenario], f"{scenario}: {titles[scenario]}")
+            _draw_path(axes, recorders[scenario], _panel_title(scenario, titles[scenario]))
         else:
             axes.set_title(f"{scenario}: not run", fontsize=9)
             axes.axis("off")
-    return _save(figure, path)
+    return _laid_out(figure)
+
+
+def plot_figure_8(recorders: dict, titles: dict, path: Path) -> Path:
+    """Write :func:`figure_8` of ``recorders`` to ``path``."""
+    return _save(figure_8(recorders, titles), path)

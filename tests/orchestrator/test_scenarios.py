@@ -2,12 +2,16 @@
 
 import json
 
+from matplotlib import pyplot as plt
 import numpy as np
 import pytest
 
 from flexible_robot_cosim.orchestrator.cli import main
-from flexible_robot_cosim.orchestrator.reporting.metrics import tracking_error
+from flexible_robot_cosim.orchestrator.reporting.metrics import REFERENCE, TIP, tracking_error
+from flexible_robot_cosim.orchestrator.reporting.observers import MemoryRecorder
+from flexible_robot_cosim.orchestrator.reporting.plots import FIGURE_8_LAYOUT, figure_8
 from flexible_robot_cosim.orchestrator.master.scenario import run_scenario
+from flexible_robot_cosim.orchestrator.ssp_io.package import list_scenarios
 
 from .test_ssp import SCENARIOS
 
@@ -75,6 +79,33 @@ def test_list_names_every_scenario(ssp_package, capsys):
     assert main(["list", "--ssp", str(ssp_package)]) == 0
     printed = capsys.readouterr().out
     assert all(s in printed for s in SCENARIOS) and "Fig. 8 (c)" in printed
+
+
+def _square_path(points=400):
+    """A recorder of a tip that follows a 1 m square reference closely (a full run's path)."""
+    corners = np.array([[0.5, -1.5], [1.5, -1.5], [1.5, -2.5], [0.5, -2.5], [0.5, -1.5]])
+    along = np.linspace(0.0, 4.0, points)
+    reference = np.column_stack([np.interp(along, range(5), corners[:, i]) for i in (0, 1)])
+    recorder = MemoryRecorder()
+    recorder.started([*REFERENCE, *TIP], points - 1)
+    for k, point in enumerate(reference):
+        recorder.step_complete(k, k * 0.1, [point, point + 0.02 * np.sin(k / 10)])
+    return recorder
+
+
+def test_figure_8_keeps_every_panel_title_inside_the_figure(ssp_package):
+    descriptions = {s.id: s.description for s in list_scenarios(ssp_package)}
+    figure = figure_8({scenario: _square_path() for scenario in FIGURE_8_LAYOUT}, descriptions)
+    try:
+        figure.canvas.draw()
+        renderer = figure.canvas.get_renderer()
+        inside = figure.bbox
+        for axes in figure.axes:
+            title = axes.title.get_window_extent(renderer)
+            assert (title.x0 >= inside.x0 and title.x1 <= inside.x1 and title.y0 >= inside.y0
+                    and title.y1 <= inside.y1), f"{axes.get_title()!r} at {title} in {inside}"
+    finally:
+        plt.close(figure)
 
 
 @pytest.mark.slow
