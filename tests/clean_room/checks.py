@@ -13,6 +13,7 @@ import fmpy
 import numpy as np
 from fmpy.fmi1 import FMICallException
 
+from .comparison import assert_close_to_scale
 from .instance import input_and_output_names, open_instance
 
 FMI2_STATUS_DISCARD, FMI2_STATUS_ERROR = 2, 3
@@ -49,12 +50,14 @@ def _run_cross_check(spec, instance_name="cross_check", start_values=None):
 
 
 def cross_check(spec):
-    """The FMU reproduces its cross-check reference ``<Model>_ref.csv`` to 1e-10."""
+    """The FMU reproduces its cross-check reference ``<Model>_ref.csv``: the same times, each
+    output within ``CROSS_CHECK_TOLERANCE`` of its scale (the reason: :mod:`.comparison`)."""
     header, reference = read_csv(spec["reference_csv"])
     _, output_names = input_and_output_names(spec["fmu"])
     assert header == ["time", *output_names], header
     result = _run_cross_check(spec)
-    np.testing.assert_allclose(result, reference, rtol=1e-10, atol=1e-10)
+    np.testing.assert_array_equal(result[:, 0], reference[:, 0])
+    assert_close_to_scale(result[:, 1:], reference[:, 1:], output_names)
 
 
 def life_cycle(spec):

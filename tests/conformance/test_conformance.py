@@ -24,9 +24,11 @@ from flexible_robot_cosim.orchestrator.packaging.fmu_build import (
     COSIMULATION_MODELS, ENTRY_SUFFIX, FMU_SOURCES, build_fmu, bundled_package, fmus_folder)
 from flexible_robot_cosim.orchestrator.packaging.fmu_docs import variable_table
 from tests.clean_room.checks import read_csv
+from tests.clean_room.comparison import CROSS_CHECK_TOLERANCE, assert_close_to_scale
 from tests.clean_room_venv import clean_environment
 
 from .cases import CASES
+from .other_rounding import rounding_otherwise
 from .reference import cross_check_times
 
 case_ids = [case.model for case in CASES]
@@ -219,22 +221,54 @@ def test_private_names_differ_between_fmus_and_versions(built_fmus, built_fmus3)
     assert len(names) == len(built_fmus) + len(built_fmus3) == 2 * len(FMU_SOURCES) - 1
 
 
-@pytest.mark.parametrize("check", ["cross_check", "life_cycle", "simulate_with_fmpy",
-                                   "two_instances", "reset", "repeated_instances"])
+@pytest.mark.numerics
+def test_the_fmu_reproduces_its_cross_check_reference(case, fmu, clean_room):
+    """The FMU against ``<Model>_ref.csv``, in the clean room (tests/clean_room/checks.py)."""
+    clean_room.check("cross_check", **case.spec(fmu))
+
+
+@pytest.mark.parametrize("check", ["life_cycle", "simulate_with_fmpy", "two_instances", "reset",
+                                   "repeated_instances"])
 def test_fmu_in_the_clean_room(case, fmu, clean_room, check):
     """See each check's docstring in tests/clean_room/checks.py."""
     clean_room.check(check, **case.spec(fmu))
 
 
+@pytest.mark.numerics
 def test_the_cross_check_pair_is_what_the_independent_implementation_gives(case):
-    """Recomputed here, never written: ``python -m tests.conformance.reference`` does that."""
+    """Recomputed here, never written: ``python -m tests.conformance.reference`` does that.
+
+    The inputs are exact (decimal arithmetic and a seeded generator, written with ``repr``);
+    the outputs as the FMU's are checked, to the cross-check tolerance: the reference was
+    written on one CPU and is recomputed on another (tests/clean_room/comparison.py)."""
     _, inputs = read_csv(case.input_csv)
     times = cross_check_times()
     np.testing.assert_array_equal(inputs[:, 0], times)
     np.testing.assert_array_equal(inputs[:, 1:], case.make_inputs(times).reshape(len(times), -1))
-    _, reference = read_csv(case.reference_csv)
-    np.testing.assert_allclose(case.reference(times, inputs[:, 1:]), reference[:, 1:],
-                               rtol=1e-13, atol=1e-15)
+    header, reference = read_csv(case.reference_csv)
+    assert_close_to_scale(case.reference(times, inputs[:, 1:]), reference[:, 1:], header[1:])
+
+
+def test_the_cross_check_pair_holds_where_elementary_functions_round_otherwise(case, monkeypatch):
+    """As on another CPU (:mod:`.other_rounding`): every sin, cos, exp, ... one ulp off.  The
+    tolerance of the old test (1e-13 of each element) failed so for the plant and the
+    controller; the reference must still be what the independent implementation gives."""
+    _, inputs = read_csv(case.input_csv)
+    header, reference = read_csv(case.reference_csv)
+    with rounding_otherwise(monkeypatch):
+        recomputed = case.reference(cross_check_times(), inputs[:, 1:])
+    assert_close_to_scale(recomputed, reference[:, 1:], header[1:])
+
+
+def test_the_cross_check_tolerance_is_below_the_integrators_error(built_fmus, clean_room):
+    """The plant with two RK4 steps of 0.5 ms per communication step is another map, by
+    RK4's truncation error: the cross-check must refuse it (and name q̇₂, moved most)."""
+    case = next(c for c in CASES if c.model == "FlexibleRobot")
+    spec = case.spec(built_fmus["FlexibleRobot"])
+    result = clean_room.run("cross_check", {**spec, "start_values": {"substeps": 2}})
+    assert result.returncode == 1, result.stdout + result.stderr
+    assert f"outside {CROSS_CHECK_TOLERANCE:g} of each column's scale" in result.stdout
+    assert "\n  dq2: row " in result.stdout, result.stdout
 
 
 @pytest.mark.parametrize("case", [c for c in CASES if c.seed_parameter],

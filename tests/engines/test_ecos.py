@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 if ctypes.util.find_library("tbb") is None:
-    pytest.skip("ecospy needs Debian's libtbb12 (installed by .ci/run)", allow_module_level=True)
+    pytest.skip("the ecos tests need Debian's libtbb12: sudo apt-get install libtbb12 "
+                "(.ci/run installs it)", allow_module_level=True)
 ecospy = pytest.importorskip("ecospy", reason="ecospy is not installed")
 
 from ecospy import EcosSimulation, EcosSimulationStructure  # noqa: E402

@@ -8,9 +8,13 @@ from flexible_robot_cosim.fmus.estimator.fuzzy_alpha import LEVELS, TABLE_I
 
 from ..fuzzy_inference.scikit_fuzzy import functions, sampled_sets, simulate
 
+pytestmark = pytest.mark.numerics  # also run at numpy's baseline (tests/README.md)
+
 
 @pytest.mark.parametrize("alpha_max", [1.2, 1.5])
 def test_fast_alpha_agrees_with_skfuzzy_control(alpha_max):
+    """skfuzzy's aggregate sampled at Δ = (α_max − 1)/2400 misses the kinks between samples:
+    an error of order Δ² ≤ 4.3e-8 in α; 1e-6 allowed (as the vibration FLS's test)."""
     fast = FuzzyAlpha(alpha_max)
     rng = np.random.default_rng(1)
     grid = [(a, b) for a in np.linspace(0, 1, 7) for b in np.linspace(0, 1, 7)]

@@ -11,6 +11,9 @@ from flexible_robot_cosim.fmus.estimator import (MODE_EKF, MODE_FLAEKF, MODE_NON
                                                  FilterParameters, PriorEstimate, StateEstimator)
 from flexible_robot_cosim.fmus.shared.rigid_arm import RigidArm, RigidArmParameters
 
+pytestmark = pytest.mark.numerics  # also run at numpy's baseline (tests/README.md)
+
+
 H = 1e-3
 ARM = RigidArm(RigidArmParameters())
 SETTINGS = FilterParameters()

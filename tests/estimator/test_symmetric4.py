@@ -5,6 +5,8 @@ import pytest
 
 from flexible_robot_cosim.fmus.estimator import symmetric4
 
+pytestmark = pytest.mark.numerics  # also run at numpy's baseline (tests/README.md)
+
 
 @pytest.fixture
 def matrices():

@@ -1,5 +1,6 @@
 """Physics of the FlexibleRobot core (MODEL.md §1): reference values and invariants."""
 
+from decimal import Decimal
 import math
 
 import numpy as np
@@ -10,6 +11,9 @@ from flexible_robot_cosim.fmus.flexible_robot import ArmParameters, FlexibleArm,
 from flexible_robot_cosim.fmus.flexible_robot.mode_shape import BETA_1
 
 from . import independent_model
+
+pytestmark = pytest.mark.numerics  # also run at numpy's baseline (tests/README.md)
+
 
 DEFAULTS = {f: getattr(ArmParameters(), f) for f in ArmParameters.__dataclass_fields__}
 
@@ -42,16 +46,32 @@ modal = st.floats(-0.5, 0.5)
 rates = st.floats(-3.0, 3.0)
 
 
+def _assert_rounds_to(computed, printed, rounding):
+    """Each computed value within half a unit of the last digit its printed reference shows,
+    plus ``rounding`` (relative) for the computation's own rounding error."""
+    computed, printed = np.ravel(computed), np.ravel(printed)
+    for value, reference in zip(computed, printed):
+        half_unit = 0.5 * 10.0 ** Decimal(repr(float(reference))).as_tuple().exponent
+        assert abs(value - reference) <= half_unit + rounding * abs(value), (value, reference)
+
+
+#: Rounding of a closed form of some hundred operations on O(1) numbers: 64 ulps.
+CLOSED_FORM_ROUNDING = 64 * np.finfo(float).eps
+
+
 @pytest.mark.parametrize("case", [CASE_A, CASE_B], ids=["A", "B"])
 def test_reference_values_of_model_md(case):
+    """MODEL.md prints each value rounded to 8-11 significant digits: that rounding is the
+    tolerance, with the computation's rounding; q̈ solves M q̈ = τ − h − Kq, which magnifies
+    the rounding of M and h by up to cond(M) (2e4 and 3e4 here)."""
     arm = FlexibleArm(case["params"])
-    # The references carry ~10 significant digits.
-    np.testing.assert_allclose(arm.mass_matrix(case["q"]), case["M"], rtol=2e-10)
-    np.testing.assert_allclose(arm.velocity_terms(case["q"], case["dq"]), case["h"], rtol=5e-9)
-    assert arm.energy(case["q"], case["dq"]) == pytest.approx(case["energy"], rel=1e-9)
-    np.testing.assert_allclose(arm.end_effector(case["q"]), case["tip"], rtol=1e-10)
-    np.testing.assert_allclose(arm.acceleration(case["q"], case["dq"], [1.0, -1.0]),
-                               case["ddq"], rtol=1e-8)
+    _assert_rounds_to(arm.mass_matrix(case["q"]), case["M"], CLOSED_FORM_ROUNDING)
+    _assert_rounds_to(arm.velocity_terms(case["q"], case["dq"]), case["h"], CLOSED_FORM_ROUNDING)
+    _assert_rounds_to(arm.energy(case["q"], case["dq"]), case["energy"], CLOSED_FORM_ROUNDING)
+    _assert_rounds_to(arm.end_effector(case["q"]), case["tip"], CLOSED_FORM_ROUNDING)
+    solve_rounding = CLOSED_FORM_ROUNDING * np.linalg.cond(case["M"])
+    _assert_rounds_to(arm.acceleration(case["q"], case["dq"], [1.0, -1.0]), case["ddq"],
+                      solve_rounding)
 
 
 def test_beta_is_the_first_root_and_the_mode_integrals_have_their_closed_forms():
@@ -119,6 +139,8 @@ def test_velocity_terms_equal_lagranges_from_finite_differences_of_m(th2, q1, q2
         dm.append((arm.mass_matrix(q + step) - arm.mass_matrix(q - step)) / (2 * eps))
     m_dot = sum(dm[k] * v[k] for k in range(4))
     expected = m_dot @ v - 0.5 * np.array([v @ dm[i] @ v for i in range(4)])
+    # Central differences of M: rounding ε·|M|/eps ≈ 4e-8 per entry (|M| <= 170), times |v|²,
+    # truncation eps²·|M‴|/6 ≈ 1e-10: 1e-6 of the terms' scale allowed (measured: 6e-8).
     scale = 1.0 + np.abs(expected).max()
     np.testing.assert_allclose(arm.velocity_terms(q, v), expected, atol=1e-6 * scale)
 

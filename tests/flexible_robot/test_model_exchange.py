@@ -9,6 +9,9 @@ import numpy as np
 import pytest
 from fmpy.validation import validate_fmu
 
+pytestmark = pytest.mark.numerics  # also run at numpy's baseline (tests/README.md)
+
+
 START = {"q1": 0.05, "dtheta2": 0.2}
 QUIET = {"sigma_w": 0.0, "sigma_theta": 0.0, "sigma_omega": 0.0, "max_step": 1e-4,
          "q1_0": 0.05, "dtheta2_0": 0.2}
@@ -45,8 +48,10 @@ def _cosimulation(fmu, inputs, stop_time=10.0):
                          ids=["free", "forced"])
 def test_cvode_on_the_model_exchange_plant_agrees_with_the_cosimulation_plant(
         model_exchange, built_fmus3, inputs, turn):
-    """CVode (rtol 1e-11) against RK4 at 0.1 ms with no noise, 10 s, to 1e-6; the torques
-    (inputs at their start values) turn the arm by 5 rad and more."""
+    """CVode (rtol 1e-11) against RK4 at 0.1 ms with no noise, 10 s; the torques (inputs at
+    their start values) turn the arm by 5 rad and more.  Two integrators of one model, so
+    they differ by their truncation errors: RK4's at 0.1 ms (fastest mode 27 rad/s, ωh =
+    0.003) and CVode's at rtol 1e-11, measured 4.4e-9 apart at most; 1e-6 allowed."""
     me = _model_exchange(model_exchange, inputs)
     cs = _cosimulation(built_fmus3["FlexibleRobot"], inputs)
     assert len(me) == len(cs) == 1001

@@ -16,6 +16,9 @@ from tests.conformance.independent.arm import ArmModel
 
 from . import independent_model
 
+pytestmark = pytest.mark.numerics  # also run at numpy's baseline (tests/README.md)
+
+
 STATE = ["theta1", "theta2", "q1", "q2", "dtheta1", "dtheta2", "dq1", "dq2"]
 MEASURED = {"theta1_meas": ("theta1", "sigma_theta"), "theta2_meas": ("theta2", "sigma_theta"),
             "dtheta1_meas": ("dtheta1", "sigma_omega"), "dtheta2_meas": ("dtheta2", "sigma_omega")}

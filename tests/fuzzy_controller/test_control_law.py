@@ -12,6 +12,9 @@ from flexible_robot_cosim.fmus.fuzzy_controller import (LAW_JOINT_PID, Controlle
 from flexible_robot_cosim.fmus.shared.rigid_arm import (PlanarKinematics, RigidArm,
                                                         RigidArmParameters, wrap_angle)
 
+pytestmark = pytest.mark.numerics  # also run at numpy's baseline (tests/README.md)
+
+
 L1 = L2 = 4.5
 angles = st.floats(-math.pi, math.pi)
 rates = st.floats(-2.0, 2.0)
@@ -56,6 +59,7 @@ def test_jacobian_is_the_derivative_of_the_forward_kinematics(th1, th2):
     eps = 1e-6
     d1 = (fk(th1 + eps, th2) - fk(th1 - eps, th2)) / (2 * eps)
     d2 = (fk(th1, th2 + eps) - fk(th1, th2 - eps)) / (2 * eps)
+    # Central differences: rounding ε·|x|/eps ≤ 2e-9 (|x| ≤ 9 m), truncation eps²·|x‴|/6 ≤ 2e-12.
     np.testing.assert_allclose([[j11, j12], [j21, j22]], np.column_stack([d1, d2]), atol=1e-8)
 
 

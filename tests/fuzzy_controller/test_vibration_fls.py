@@ -7,6 +7,8 @@ from flexible_robot_cosim.fmus.fuzzy_controller import VIBRATION_SYSTEM, Vibrati
 
 from ..fuzzy_inference.scikit_fuzzy import functions, sampled_sets, simulate
 
+pytestmark = pytest.mark.numerics  # also run at numpy's baseline (tests/README.md)
+
 
 @pytest.fixture(scope="module")
 def fls():
@@ -32,6 +34,9 @@ def test_lambda_never_decreases_with_deflection_along_the_axes(fls):
 
 
 def test_fast_lambda_agrees_with_skfuzzy_control(fls):
+    """skfuzzy aggregates the clipped output sets at its universe's samples (Δ = 1/2400) and
+    so cuts every kink of the aggregate that lies between two samples: an error of order
+    Δ² = 1.7e-7 in λ (measured: 1e-7); 1e-6 allowed."""
     points = [*np.random.default_rng(4).uniform(-5.0, 5.0, (250, 2)),
               *[(a, b) for a in (-5, -2.5, 0, 2.5, 5) for b in (-5, -2.5, 0, 2.5, 5)]]
     for (d1, d2), expected in zip(points, simulate(VIBRATION_SYSTEM, points)):

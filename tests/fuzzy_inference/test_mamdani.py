@@ -12,6 +12,8 @@ from flexible_robot_cosim.fmus.shared.fuzzy_inference import definitions, mamdan
 
 from .scikit_fuzzy import functions, sampled_sets, simulate
 
+pytestmark = pytest.mark.numerics  # also run at numpy's baseline (tests/README.md)
+
 
 def test_a_triangle_is_skfuzzys_trimf_sampled_and_interpolated():
     variable = TriangularVariable("x", 0.0, 2.0, 201, {"t": (0.5, 1.0, 1.5), "s": (0.0, 0.0, 0.7)})
@@ -33,6 +35,8 @@ def test_partition_closed_form_equals_the_generic_breakpoint_integration():
             b = a
         closed = mamdani._partition_integrals(a, b)
         generic = mamdani._two_clipped_lines(0.0, 1.0, a, -1.0, 1.0, -1.0, b, 1.0, 0.0, 1.0, 0.5)
+        # Both integrate the same linear pieces exactly, in Python floats (the same on every
+        # CPU): they differ by the rounding of a dozen operations on values <= 1, 4.5 ulps.
         assert closed == pytest.approx(generic, abs=1e-15)
 
 
@@ -62,6 +66,8 @@ def test_triangle_samples_are_skfuzzys_trimf_to_the_bit():
 
 
 def test_generic_path_agrees_with_skfuzzy_on_an_irregular_system():
+    """skfuzzy's aggregate sampled at Δ = 10/4000 misses the kinks between samples: an error
+    of order Δ² = 6e-6 (measured: 1.5e-6); 1e-5 allowed."""
     fast = TwoInputMamdani(IRREGULAR)
     assert not any(interval.partition for interval in fast._intervals)
     points = np.random.default_rng(3).uniform(-1.0, 1.0, (200, 2))

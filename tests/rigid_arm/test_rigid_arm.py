@@ -3,10 +3,14 @@
 import math
 
 import numpy as np
+import pytest
 from hypothesis import given, settings, strategies as st
 
 from flexible_robot_cosim.fmus.flexible_robot import ArmParameters, FlexibleArm
 from flexible_robot_cosim.fmus.shared.rigid_arm import RigidArm, RigidArmParameters
+
+pytestmark = pytest.mark.numerics  # also run at numpy's baseline (tests/README.md)
+
 
 masses = st.floats(0.0, 5.0)
 
@@ -18,6 +22,7 @@ def test_rigid_model_is_the_plant_with_the_modes_frozen(th2, w1, w2, mh2, mp):
     flexible = ArmParameters(mh2=mh2, mp=mp, Ja1=7.0, Ja2=3.0)
     plant, rigid = FlexibleArm(flexible), RigidArm(flexible.rigid())
     q, dq = [0.4, th2, 0.0, 0.0], [w1, w2, 0.0, 0.0]
+    # Two closed forms of one matrix: they differ by rounding, tens of ulps (measured: 3e-15).
     np.testing.assert_allclose(rigid.mass_matrix(th2), plant.mass_matrix(q)[:2, :2], rtol=1e-13)
     np.testing.assert_allclose(rigid.velocity_terms(th2, (w1, w2)),
                                plant.velocity_terms(q, dq)[:2], rtol=1e-12, atol=1e-12)
@@ -52,6 +57,7 @@ def test_rk4_step_is_classical_rk4_and_phi_its_exact_jacobian():
         step[j] = eps
         numeric[:, j] = (np.array(arm.rk4_step(tuple(x0 + step), *tau, h)[0])
                          - np.array(arm.rk4_step(tuple(x0 - step), *tau, h)[0])) / (2 * eps)
+    # Central differences: rounding ε·|x|/eps ≈ 2e-10, truncation eps²·|Φ″|/6 ≈ 1e-12.
     np.testing.assert_allclose(np.reshape(phi, (4, 4)), numeric, atol=1e-9)
 
 

@@ -6,6 +6,9 @@ import pytest
 from flexible_robot_cosim.fmus.square_trajectory import SquareParameters, SquarePath
 from tests.clean_room.instance import open_instance
 
+pytestmark = pytest.mark.numerics  # also run at numpy's baseline (tests/README.md)
+
+
 CORNERS = [(6.3, -6.3), (6.3, 6.3), (-6.3, 6.3), (-6.3, -6.3), (6.3, -6.3)]
 
 
