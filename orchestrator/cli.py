@@ -324,7 +324,7 @@ def make_parser() -> argparse.ArgumentParser:
                      metavar="FACTOR",
                      help="pace the run so that simulated time advances FACTOR times as fast as "
                           "the wall clock (FACTOR 1 when omitted); metrics.json gains the "
-                          "deadline statistics (see README) (default: not paced, as fast as "
+                          "deadline statistics, see README (default: not paced, as fast as "
                           "it runs)")
     run.add_argument("--animate", action="store_true",
                      help="also write OUT/<scenario>/arm.gif (see 'cosim animate'; needs every "

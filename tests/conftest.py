@@ -1,5 +1,9 @@
 """Session fixtures: the FMUs of both FMI versions are built once per test session into a
-temporary folder, and the clean room they are checked in is made once per session."""
+temporary folder, and the clean room they are checked in is made once per session.  And,
+where ``COSIM_TESTS_ROUND_OTHERWISE=1`` (the second run of test_across_cpus.py),
+every ``numerics`` test runs with the elementary functions rounded as on another CPU."""
+
+import os
 
 import pytest
 
@@ -7,6 +11,16 @@ from flexible_robot_cosim.orchestrator.packaging.fmu_build import build_all
 from flexible_robot_cosim.orchestrator.ssp_io.package import pack_ssp
 
 from .clean_room_venv import make_clean_room
+from .other_rounding import ROUND_OTHERWISE, rounding_otherwise
+
+
+@pytest.fixture(autouse=True)
+def _rounding_as_on_another_cpu(request):
+    if os.environ.get(ROUND_OTHERWISE) == "1" and request.node.get_closest_marker("numerics"):
+        with rounding_otherwise():
+            yield
+    else:
+        yield
 
 
 @pytest.fixture(scope="session")

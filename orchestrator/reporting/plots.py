@@ -79,10 +79,14 @@ def _laid_out(figure):
     return figure
 
 
-def _save(figure, path: Path) -> Path:
-    _laid_out(figure).savefig(path, dpi=110)
+def _write(figure, path: Path) -> Path:
+    figure.savefig(path, dpi=110)
     plt.close(figure)
     return path
+
+
+def _save(figure, path: Path) -> Path:
+    return _write(_laid_out(figure), path)
 
 
 def warm_up():
@@ -213,5 +217,18 @@ def figure_8(recorders: dict, titles: dict):
 
 
 def plot_figure_8(recorders: dict, titles: dict, path: Path) -> Path:
-    """Write :func:`figure_8` of ``recorders`` to ``path``."""
-    return _save(figure_8(recorders, titles), path)
+    """Write :func:`figure_8` to a PNG file.
+
+    Parameters
+    ----------
+    recorders, titles : dict
+        As :func:`figure_8` takes them.
+    path : pathlib.Path
+        The PNG file to write.
+
+    Returns
+    -------
+    pathlib.Path
+        ``path``.
+    """
+    return _write(figure_8(recorders, titles), path)

@@ -50,8 +50,9 @@ def _run_cross_check(spec, instance_name="cross_check", start_values=None):
 
 
 def cross_check(spec):
-    """The FMU reproduces its cross-check reference ``<Model>_ref.csv``: the same times, each
-    output within ``CROSS_CHECK_TOLERANCE`` of its scale (the reason: :mod:`.comparison`)."""
+    """The FMU reproduces its cross-check reference ``<Model>_ref.csv``: the pair's times
+    agree, each output within ``CROSS_CHECK_TOLERANCE`` of its scale (the reason:
+    :mod:`.comparison`)."""
     header, reference = read_csv(spec["reference_csv"])
     _, output_names = input_and_output_names(spec["fmu"])
     assert header == ["time", *output_names], header

@@ -19,13 +19,15 @@ recomputed on an AVX2 one, 0 between AVX2 and the baseline paths.
 
 What the check exists to see is a different map, and the smallest such difference is the
 integrator's: the truncation error of RK4 at 1 ms, which the FMU's ``substeps = 2`` (two
-RK4 steps of 0.5 ms) shows: it moves the plant's q̇₂ by 2.2e-8 of its scale.
+RK4 steps of 0.5 ms) shows: it moves the plant's q̇₂ by 2.2e-8 of its scale, q₂ by 8.3e-9,
+the slow angles less (θ₁ by 3.5e-11).
 
 The tolerance, 1e-10 of each column's largest magnitude, lies between the two: 500 times
-the rounding estimate, 200 times below the integrator's error.  It is scaled per column
-(not per element) because every signal crosses zero somewhere, where a relative difference
-of two roundings means nothing: ``[553, 7]`` of the plant's reference is q̇₂ = -0.0144 on a
-scale of 4.3, whose last-ulp wobble is 2e-13 relative to itself.
+the rounding estimate, and q̇₂'s truncation error is 200 times the tolerance (a test shows
+the check refuses the FMU with ``substeps = 2``).  It is scaled per column (not per
+element) because every signal crosses zero somewhere, where a relative difference of two
+roundings means nothing: at ``[553, 7]`` of the plant's reference q̇₂ passes -0.0144 on a
+scale of 4.3, and a rounding difference of 3e-15 (3.4 ulps of the scale) is 2e-13 of it.
 """
 
 from __future__ import annotations
@@ -47,7 +49,7 @@ def assert_close_to_scale(actual, desired, names, rel=CROSS_CHECK_TOLERANCE):
         The ``m`` column names, for the message.
     rel : float
         The allowed difference relative to each column's scale; a column that is zero
-        throughout must be zero.
+        throughout (the square's x velocity in its first 0.8 s) must be zero.
 
     Raises
     ------
@@ -56,12 +58,13 @@ def assert_close_to_scale(actual, desired, names, rel=CROSS_CHECK_TOLERANCE):
     """
     actual, desired = np.asarray(actual, dtype=float), np.asarray(desired, dtype=float)
     assert actual.shape == desired.shape, (actual.shape, desired.shape)
+    assert np.isfinite(desired).all(), "a reference must be finite"
     scale = np.abs(desired).max(axis=0)
     difference = np.abs(actual - desired)
     worst = np.argmax(difference, axis=0)
     outside = [f"{name}: row {row}, {float(actual[row, j])!r} against {float(desired[row, j])!r} "
                f"({difference[row, j] / scale[j] if scale[j] else np.inf:.2g} of its scale "
                f"{scale[j]:.3g})"
-               for j, (name, row) in enumerate(zip(names, worst))
+               for j, (name, row) in enumerate(zip(names, worst, strict=True))
                if not difference[row, j] <= rel * scale[j]]
     assert not outside, (f"outside {rel:g} of each column's scale:\n  " + "\n  ".join(outside))

@@ -26,9 +26,9 @@ from flexible_robot_cosim.orchestrator.packaging.fmu_docs import variable_table
 from tests.clean_room.checks import read_csv
 from tests.clean_room.comparison import CROSS_CHECK_TOLERANCE, assert_close_to_scale
 from tests.clean_room_venv import clean_environment
+from tests.other_rounding import rounding_otherwise
 
 from .cases import CASES
-from .other_rounding import rounding_otherwise
 from .reference import cross_check_times
 
 case_ids = [case.model for case in CASES]
@@ -238,31 +238,42 @@ def test_fmu_in_the_clean_room(case, fmu, clean_room, check):
 def test_the_cross_check_pair_is_what_the_independent_implementation_gives(case):
     """Recomputed here, never written: ``python -m tests.conformance.reference`` does that.
 
-    The inputs are exact (decimal arithmetic and a seeded generator, written with ``repr``);
-    the outputs as the FMU's are checked, to the cross-check tolerance: the reference was
-    written on one CPU and is recomputed on another (tests/clean_room/comparison.py)."""
-    _, inputs = read_csv(case.input_csv)
+    The times are exact (k·h, written with ``repr``).  The inputs are one evaluation of sines
+    and cosines, so another CPU gives them a few ulps apart: 1e-14 of each column's scale
+    (45 ulps) allowed.  The outputs to the cross-check tolerance, as the FMU's: the reference
+    was written on one CPU and is recomputed on another (tests/clean_room/comparison.py)."""
+    input_header, inputs = read_csv(case.input_csv)
     times = cross_check_times()
     np.testing.assert_array_equal(inputs[:, 0], times)
-    np.testing.assert_array_equal(inputs[:, 1:], case.make_inputs(times).reshape(len(times), -1))
+    assert_close_to_scale(case.make_inputs(times).reshape(len(times), -1), inputs[:, 1:],
+                          input_header[1:], rel=1e-14)
     header, reference = read_csv(case.reference_csv)
     assert_close_to_scale(case.reference(times, inputs[:, 1:]), reference[:, 1:], header[1:])
 
 
-def test_the_cross_check_pair_holds_where_elementary_functions_round_otherwise(case, monkeypatch):
-    """As on another CPU (:mod:`.other_rounding`): every sin, cos, exp, ... one ulp off.  The
+#: The cases whose independent implementation calls transcendental functions (the square's
+#: is polynomial: its reference comes out bit-identical however they round).
+TRANSCENDENTAL = [c for c in CASES if c.model != "SquareTrajectory"]
+
+
+@pytest.mark.parametrize("case", TRANSCENDENTAL, ids=lambda c: c.model)
+def test_the_cross_check_pair_holds_where_elementary_functions_round_otherwise(case):
+    """As on another CPU (tests/other_rounding.py): sin, cos, exp, ... one ulp off.  The
     tolerance of the old test (1e-13 of each element) failed so for the plant and the
     controller; the reference must still be what the independent implementation gives."""
     _, inputs = read_csv(case.input_csv)
     header, reference = read_csv(case.reference_csv)
-    with rounding_otherwise(monkeypatch):
-        recomputed = case.reference(cross_check_times(), inputs[:, 1:])
+    times = cross_check_times()
+    with rounding_otherwise():
+        recomputed = case.reference(times, inputs[:, 1:])
+    assert not np.array_equal(recomputed, case.reference(times, inputs[:, 1:]))  # it rounded
     assert_close_to_scale(recomputed, reference[:, 1:], header[1:])
 
 
 def test_the_cross_check_tolerance_is_below_the_integrators_error(built_fmus, clean_room):
     """The plant with two RK4 steps of 0.5 ms per communication step is another map, by
-    RK4's truncation error: the cross-check must refuse it (and name q̇₂, moved most)."""
+    RK4's truncation error: the cross-check must refuse it, naming q̇₂ (moved most, by 200
+    times the tolerance)."""
     case = next(c for c in CASES if c.model == "FlexibleRobot")
     spec = case.spec(built_fmus["FlexibleRobot"])
     result = clean_room.run("cross_check", {**spec, "start_values": {"substeps": 2}})

@@ -8,9 +8,8 @@ from flexible_robot_cosim.fmus.estimator.fuzzy_alpha import LEVELS, TABLE_I
 
 from ..fuzzy_inference.scikit_fuzzy import functions, sampled_sets, simulate
 
-pytestmark = pytest.mark.numerics  # also run at numpy's baseline (tests/README.md)
 
-
+@pytest.mark.numerics
 @pytest.mark.parametrize("alpha_max", [1.2, 1.5])
 def test_fast_alpha_agrees_with_skfuzzy_control(alpha_max):
     """skfuzzy's aggregate sampled at Δ = (α_max − 1)/2400 misses the kinks between samples:
@@ -23,6 +22,7 @@ def test_fast_alpha_agrees_with_skfuzzy_control(alpha_max):
         assert fast(mean_in, pz_in) == pytest.approx(expected, abs=1e-6)
 
 
+@pytest.mark.numerics
 @pytest.mark.parametrize("alpha_max", [1.2, 1.5, 1.0001, *np.random.default_rng(6).uniform(1, 11, 20)])
 def test_the_sets_are_skfuzzys_sampled_triangles_exactly(alpha_max):
     """As skfuzzy's trimf samples them on the same universe, reduced as the FMU reduced
@@ -31,6 +31,7 @@ def test_the_sets_are_skfuzzys_sampled_triangles_exactly(alpha_max):
     assert functions(system) == sampled_sets(system)
 
 
+@pytest.mark.numerics
 def test_corners_are_the_centroids_of_the_end_sets():
     fast = FuzzyAlpha(1.2)
     width = 0.2
@@ -40,6 +41,7 @@ def test_corners_are_the_centroids_of_the_end_sets():
     assert fast(1.0, 0.0) == pytest.approx(1.2 - width / 9, rel=1e-12)  # Table I: (Z, L) → L
 
 
+@pytest.mark.numerics
 @pytest.mark.parametrize("alpha_max", [1.2, 1.5])
 def test_at_the_set_peaks_alpha_is_the_centroid_of_table_ones_conclusion(alpha_max):
     """At (peak, peak) exactly one rule fires, fully: α is its output set's centroid."""

@@ -11,8 +11,6 @@ from flexible_robot_cosim.fmus.estimator import (MODE_EKF, MODE_FLAEKF, MODE_NON
                                                  FilterParameters, PriorEstimate, StateEstimator)
 from flexible_robot_cosim.fmus.shared.rigid_arm import RigidArm, RigidArmParameters
 
-pytestmark = pytest.mark.numerics  # also run at numpy's baseline (tests/README.md)
-
 
 H = 1e-3
 ARM = RigidArm(RigidArmParameters())
@@ -152,6 +150,7 @@ def test_covariance_stays_symmetric_positive_definite_over_100000_steps():
         x = estimator.prior  # a truth that follows the model, cheaply
 
 
+@pytest.mark.numerics
 def test_mode_none_passes_measurements_through_with_covariance_r():
     estimator = StateEstimator(settings=FilterParameters(mode=MODE_NONE))
     z = (0.1, -0.2, 0.3, -0.4)
@@ -163,6 +162,7 @@ def test_mode_none_passes_measurements_through_with_covariance_r():
     assert estimator.estimate((1.0, 2.0, 3.0, 4.0))[:4] == (1.0, 2.0, 3.0, 4.0)
 
 
+@pytest.mark.numerics
 def test_update_equals_the_textbook_gain_and_residual_norm():
     settings = FilterParameters(mode=MODE_EKF, n_scale=0.5)
     estimator = StateEstimator(settings=settings)

@@ -5,8 +5,6 @@ import pytest
 
 from flexible_robot_cosim.fmus.estimator import symmetric4
 
-pytestmark = pytest.mark.numerics  # also run at numpy's baseline (tests/README.md)
-
 
 @pytest.fixture
 def matrices():
@@ -17,6 +15,7 @@ def matrices():
     return spd, w + w.T, rng.normal(size=4), rng.normal(size=(4, 4))
 
 
+@pytest.mark.numerics
 def test_inverse_cholesky_factor(matrices):
     spd, *_ = matrices
     m = symmetric4.inverse_cholesky(spd.ravel().tolist())
@@ -27,6 +26,7 @@ def test_inverse_cholesky_factor(matrices):
                                np.diag(np.linalg.inv(spd)), rtol=1e-12)
 
 
+@pytest.mark.numerics
 def test_whitened_products_and_congruence(matrices):
     spd, w, r, phi = matrices
     m = symmetric4.inverse_cholesky(spd.ravel().tolist())

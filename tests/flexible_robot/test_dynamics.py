@@ -12,33 +12,32 @@ from flexible_robot_cosim.fmus.flexible_robot.mode_shape import BETA_1
 
 from . import independent_model
 
-pytestmark = pytest.mark.numerics  # also run at numpy's baseline (tests/README.md)
-
 
 DEFAULTS = {f: getattr(ArmParameters(), f) for f in ArmParameters.__dataclass_fields__}
 
-# MODEL.md §1 reference values, computed independently of this project.
+# MODEL.md §1 reference values, computed independently of this project, as printed there (the
+# digits shown are their precision).
 CASE_A = dict(
     params=ArmParameters(),
     q=[0.3, 0.5, 0.2, -0.1], dq=[0.1, -0.2, 1.0, 0.5],
-    M=[[87.674310835, 23.572285793, 3.7771962425, 0.85117916356],
-       [23.572285793, 20.175775750, 1.2149970986, 0.38587716389],
-       [3.7771962425, 1.2149970986, 0.18595184940, 0.044184441163],
-       [0.85117916356, 0.38587716389, 0.044184441163, 0.015075000000]],
-    h=[0.141242706, 0.1393073134, 0.008322977, 0.0048785928],
-    energy=0.6829284502, tip=(7.3971586418, 4.6205174792),
-    ddq=[1.2948805469, -0.4929160342, -48.439952462, 96.239857943],
+    M=[["87.674310835", "23.572285793", "3.7771962425", "0.85117916356"],
+       ["23.572285793", "20.175775750", "1.2149970986", "0.38587716389"],
+       ["3.7771962425", "1.2149970986", "0.18595184940", "0.044184441163"],
+       ["0.85117916356", "0.38587716389", "0.044184441163", "0.015075000000"]],
+    h=["0.141242706", "0.1393073134", "0.008322977", "0.0048785928"],
+    energy="0.6829284502", tip=("7.3971586418", "4.6205174792"),
+    ddq=["1.2948805469", "-0.4929160342", "-48.439952462", "96.239857943"],
 )
 CASE_B = dict(
     params=ArmParameters(mh2=2.0, mp=1.0),
     q=[-0.9, 1.2, -0.5, 0.3], dq=[0.4, 0.3, -2.0, 1.5],
-    M=[[167.43086520, 43.180051601, 7.6833933296, 1.8157476388],
-       [43.180051601, 40.430581750, 2.4607788245, 1.2858771639],
-       [7.6833933296, 2.4607788245, 0.38257209030, 0.10351836952],
-       [1.8157476388, 1.2858771639, 0.10351836952, 0.055075000000]],
-    h=[-10.214859535, 2.9973241321, -0.3897552049, 0.1135784542],
-    energy=15.343444669, tip=(7.040617609, -2.3315596844),
-    ddq=[-2.9293882923, 1.2753082033, 82.320803767, -102.37442075],
+    M=[["167.43086520", "43.180051601", "7.6833933296", "1.8157476388"],
+       ["43.180051601", "40.430581750", "2.4607788245", "1.2858771639"],
+       ["7.6833933296", "2.4607788245", "0.38257209030", "0.10351836952"],
+       ["1.8157476388", "1.2858771639", "0.10351836952", "0.055075000000"]],
+    h=["-10.214859535", "2.9973241321", "-0.3897552049", "0.1135784542"],
+    energy="15.343444669", tip=("7.040617609", "-2.3315596844"),
+    ddq=["-2.9293882923", "1.2753082033", "82.320803767", "-102.37442075"],
 )
 
 angles = st.floats(-math.pi, math.pi)
@@ -47,21 +46,21 @@ rates = st.floats(-3.0, 3.0)
 
 
 def _assert_rounds_to(computed, printed, rounding):
-    """Each computed value within half a unit of the last digit its printed reference shows,
-    plus ``rounding`` (relative) for the computation's own rounding error."""
-    computed, printed = np.ravel(computed), np.ravel(printed)
-    for value, reference in zip(computed, printed):
-        half_unit = 0.5 * 10.0 ** Decimal(repr(float(reference))).as_tuple().exponent
-        assert abs(value - reference) <= half_unit + rounding * abs(value), (value, reference)
+    """Each computed value within half a unit of the last digit of its printed reference
+    (a decimal string), plus ``rounding`` (relative) for the computation's own rounding."""
+    for value, text in zip(np.ravel(computed), np.ravel(printed), strict=True):
+        half_unit = 0.5 * 10.0 ** Decimal(text).as_tuple().exponent
+        assert abs(value - float(text)) <= half_unit + rounding * abs(value), (value, text)
 
 
 #: Rounding of a closed form of some hundred operations on O(1) numbers: 64 ulps.
 CLOSED_FORM_ROUNDING = 64 * np.finfo(float).eps
 
 
+@pytest.mark.numerics
 @pytest.mark.parametrize("case", [CASE_A, CASE_B], ids=["A", "B"])
 def test_reference_values_of_model_md(case):
-    """MODEL.md prints each value rounded to 8-11 significant digits: that rounding is the
+    """MODEL.md prints each value rounded to 7-11 significant digits: that rounding is the
     tolerance, with the computation's rounding; q̈ solves M q̈ = τ − h − Kq, which magnifies
     the rounding of M and h by up to cond(M) (2e4 and 3e4 here)."""
     arm = FlexibleArm(case["params"])
@@ -69,11 +68,12 @@ def test_reference_values_of_model_md(case):
     _assert_rounds_to(arm.velocity_terms(case["q"], case["dq"]), case["h"], CLOSED_FORM_ROUNDING)
     _assert_rounds_to(arm.energy(case["q"], case["dq"]), case["energy"], CLOSED_FORM_ROUNDING)
     _assert_rounds_to(arm.end_effector(case["q"]), case["tip"], CLOSED_FORM_ROUNDING)
-    solve_rounding = CLOSED_FORM_ROUNDING * np.linalg.cond(case["M"])
+    solve_rounding = CLOSED_FORM_ROUNDING * np.linalg.cond(np.array(case["M"], dtype=float))
     _assert_rounds_to(arm.acceleration(case["q"], case["dq"], [1.0, -1.0]), case["ddq"],
                       solve_rounding)
 
 
+@pytest.mark.numerics
 def test_beta_is_the_first_root_and_the_mode_integrals_have_their_closed_forms():
     assert math.cos(BETA_1) * math.cosh(BETA_1) + 1.0 == pytest.approx(0.0, abs=1e-13)
     assert BETA_1 == pytest.approx(independent_model.beta_root(), abs=1e-14)
@@ -87,6 +87,7 @@ def test_beta_is_the_first_root_and_the_mode_integrals_have_their_closed_forms()
         0.01 * lam**4 * 4.5, rel=1e-12)
 
 
+@pytest.mark.numerics
 def test_clamped_link_frequency_is_beta_squared_sqrt_ei_over_rho_l4():
     p = ArmParameters()
     arm = FlexibleArm(p)
@@ -111,6 +112,7 @@ def test_mass_matrix_is_symmetric_positive_definite(th2, q1, q2, mh2, mp, ja):
     assert np.linalg.eigvalsh(m).min() > 0.0
 
 
+@pytest.mark.numerics
 @settings(max_examples=100, deadline=None)
 @given(th2=angles, ja1=st.floats(0, 20), ja2=st.floats(0, 20))
 def test_rigid_limit_is_the_closed_form_two_link_matrix(th2, ja1, ja2):
@@ -123,9 +125,12 @@ def test_rigid_limit_is_the_closed_form_two_link_matrix(th2, ja1, ja2):
         [m2 * (p.L2**2 / 3 + p.L1 * p.L2 * c / 2), ja2 + m2 * p.L2**2 / 3],
     ])
     m = FlexibleArm(p).mass_matrix([0.7, th2, 0.0, 0.0])
+    # The closed form of the rigid two-link matrix against the flexible one's at q₁ = q₂ = 0:
+    # rounding only, a few ulps of the largest entry (4500 ulps allowed).
     np.testing.assert_allclose(m[:2, :2], rigid, rtol=1e-12, atol=1e-12 * np.abs(rigid).max())
 
 
+@pytest.mark.numerics
 @settings(max_examples=60, deadline=None)
 @given(th2=angles, q1=modal, q2=modal, a=rates, b=rates, c=rates, d=rates)
 def test_velocity_terms_equal_lagranges_from_finite_differences_of_m(th2, q1, q2, a, b, c, d):
@@ -145,6 +150,7 @@ def test_velocity_terms_equal_lagranges_from_finite_differences_of_m(th2, q1, q2
     np.testing.assert_allclose(arm.velocity_terms(q, v), expected, atol=1e-6 * scale)
 
 
+@pytest.mark.numerics
 @pytest.mark.parametrize("params", [ArmParameters(), ArmParameters(mh2=2.0, mp=1.0)],
                          ids=["defaults", "hub_and_payload"])
 def test_energy_agrees_with_the_independent_kinematic_evaluation(params):
@@ -154,6 +160,8 @@ def test_energy_agrees_with_the_independent_kinematic_evaluation(params):
     for _ in range(10):
         state = np.concatenate([rng.uniform(-2, 2, 2), rng.uniform(-0.3, 0.3, 2),
                                 rng.uniform(-1, 1, 4)])
+        # Closed form against 48-point quadrature (exact to rounding for these entire
+        # functions): measured 2e-15, 1e-11 allowed.
         assert arm.energy_of_state(tuple(state)) == pytest.approx(
             independent_model.energy(state, p), rel=1e-11)
 

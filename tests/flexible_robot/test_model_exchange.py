@@ -9,8 +9,6 @@ import numpy as np
 import pytest
 from fmpy.validation import validate_fmu
 
-pytestmark = pytest.mark.numerics  # also run at numpy's baseline (tests/README.md)
-
 
 START = {"q1": 0.05, "dtheta2": 0.2}
 QUIET = {"sigma_w": 0.0, "sigma_theta": 0.0, "sigma_omega": 0.0, "max_step": 1e-4,
@@ -43,6 +41,7 @@ def _cosimulation(fmu, inputs, stop_time=10.0):
                              start_values={**QUIET, **inputs})
 
 
+@pytest.mark.numerics
 @pytest.mark.parametrize("inputs, turn", [({}, (0.05, 1.0)),
                                           ({"tau1": 20.0, "tau2": -5.0}, (5.0, 50.0))],
                          ids=["free", "forced"])

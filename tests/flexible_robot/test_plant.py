@@ -16,8 +16,6 @@ from tests.conformance.independent.arm import ArmModel
 
 from . import independent_model
 
-pytestmark = pytest.mark.numerics  # also run at numpy's baseline (tests/README.md)
-
 
 STATE = ["theta1", "theta2", "q1", "q2", "dtheta1", "dtheta2", "dq1", "dq2"]
 MEASURED = {"theta1_meas": ("theta1", "sigma_theta"), "theta2_meas": ("theta2", "sigma_theta"),
@@ -32,6 +30,7 @@ def _run(plant, steps, tau=(0.0, 0.0)):
     return {name: np.array(column) for name, column in zip(OUTPUT_NAMES, zip(*rows))}
 
 
+@pytest.mark.numerics
 def test_default_start_is_the_square_corner():
     out = dict(zip(OUTPUT_NAMES, FlexibleRobotPlant().outputs()))
     assert (out["x_tip"], out["y_tip"]) == pytest.approx((6.3, -6.3), abs=1e-8)
@@ -102,6 +101,7 @@ def test_substeps_refine_the_integration():
     assert err_fine < err_coarse / 50
 
 
+@pytest.mark.numerics
 def test_fmu_conserves_energy_over_ten_seconds(built_fmus):
     start = {"sigma_w": 0.0, "zeta_s": 0.0, "q1_0": 0.05, "q2_0": -0.03,
              "dtheta1_0": 0.3, "dtheta2_0": -0.5, "dq2_0": 0.4}
@@ -120,6 +120,8 @@ def test_fmu_conserves_energy_over_ten_seconds(built_fmus):
     p = {f: getattr(ArmParameters(), f) for f in ArmParameters.__dataclass_fields__}
     independent = np.array([independent_model.energy(row[:8], p) for row in rows])
     assert np.abs(independent / independent[0] - 1.0).max() < 1e-6
+    # The FMU's closed-form energy against the independent quadrature on the same states:
+    # rounding only (measured 1.4e-15); 1e-10 allowed.
     np.testing.assert_allclose(reported, independent, rtol=1e-10)
     assert rows[-1, 0] != rows[0, 0]  # it did move
 
@@ -252,6 +254,7 @@ def _joint1_momentum(states) -> np.ndarray:
                      for x in states])
 
 
+@pytest.mark.numerics
 def test_a_torque_offset_drives_the_cyclic_momentum_as_the_closed_form_says():
     """No gravity: θ₁ is cyclic, so ṗ₁ = τ₁ exactly; an offset of 20 N·m from t₀ (and one of
     −60 N·m at joint 2, which p₁ does not see) makes p₁(t) = 20·(t − t₀) after t₀, 0 before."""
@@ -287,6 +290,7 @@ def test_an_offset_leaves_every_output_before_its_start_bit_identical():
     assert TorqueOffset(tau_offset1=math.nan).problems() == ["tau_offset1 = nan must be finite"]
 
 
+@pytest.mark.numerics
 def test_the_fmu_applies_the_offset_from_its_start(built_fmus):
     names = STATE
     with open_instance(built_fmus["FlexibleRobot"], "offset") as instance:

@@ -12,8 +12,6 @@ from flexible_robot_cosim.fmus.fuzzy_controller import (LAW_JOINT_PID, Controlle
 from flexible_robot_cosim.fmus.shared.rigid_arm import (PlanarKinematics, RigidArm,
                                                         RigidArmParameters, wrap_angle)
 
-pytestmark = pytest.mark.numerics  # also run at numpy's baseline (tests/README.md)
-
 
 L1 = L2 = 4.5
 angles = st.floats(-math.pi, math.pi)
@@ -36,6 +34,7 @@ def inputs(ref, theta, omega, delta=(0.0, 0.0)):
     return (*ref, *theta, *omega, *delta)
 
 
+@pytest.mark.numerics
 @settings(max_examples=200, deadline=None)
 @given(x=coordinates, y=coordinates, vx=rates, vy=rates, th1=angles, th2=angles, w1=rates, w2=rates)
 def test_pd_law_is_jacobian_transpose_of_cartesian_pd(x, y, vx, vy, th1, th2, w1, w2):
@@ -51,6 +50,7 @@ def test_pd_law_is_jacobian_transpose_of_cartesian_pd(x, y, vx, vy, th1, th2, w1
     np.testing.assert_allclose([ex, ey], e, rtol=0, atol=1e-12 * (1 + np.abs(e).max()))
 
 
+@pytest.mark.numerics
 @settings(max_examples=100, deadline=None)
 @given(th1=angles, th2=angles)
 def test_jacobian_is_the_derivative_of_the_forward_kinematics(th1, th2):
@@ -63,6 +63,7 @@ def test_jacobian_is_the_derivative_of_the_forward_kinematics(th1, th2):
     np.testing.assert_allclose([[j11, j12], [j21, j22]], np.column_stack([d1, d2]), atol=1e-8)
 
 
+@pytest.mark.numerics
 @settings(max_examples=200, deadline=None)
 @given(th1=angles, th2=st.floats(0.05, math.pi - 0.05), elbow=st.sampled_from([1, -1]))
 def test_inverse_kinematics_inverts_forward_on_the_elbow_branch(th1, th2, elbow):
@@ -74,6 +75,7 @@ def test_inverse_kinematics_inverts_forward_on_the_elbow_branch(th1, th2, elbow)
     assert back2 == pytest.approx(th2, abs=1e-9)
 
 
+@pytest.mark.numerics
 def test_joint_rates_invert_the_jacobian():
     kinematics = PlanarKinematics(L1, L2)
     w = kinematics.joint_rates(-0.9, 0.6, 0.3, -0.2)
@@ -87,6 +89,7 @@ def test_wrap_angle_maps_to_minus_pi_exclusive_pi_inclusive():
     assert wrap_angle(-7.0) == pytest.approx(-7.0 + 2 * math.pi)
 
 
+@pytest.mark.numerics
 def test_lqr_gain_solves_the_riccati_equation_and_stabilises():
     arm = RigidArm(RigidArmParameters())
     p = ControllerParameters()
@@ -109,6 +112,7 @@ def _joint_reference(ref, elbow=1):
     return np.array(th), w
 
 
+@pytest.mark.numerics
 def test_lqg_term_is_minus_k_times_the_wrapped_state_error():
     p = ControllerParameters(lqg=True)
     base = FuzzyController(params=dataclasses.replace(p, lqg=False))
@@ -126,6 +130,7 @@ def test_lqg_term_is_minus_k_times_the_wrapped_state_error():
     np.testing.assert_allclose(controller.outputs(u)[:2], expected, rtol=1e-12, atol=1e-9)
 
 
+@pytest.mark.numerics
 def test_fls_scales_the_reference_law_by_ks_lambda():
     p = ControllerParameters(fls=True)
     base = FuzzyController(params=dataclasses.replace(p, fls=False))
@@ -134,9 +139,11 @@ def test_fls_scales_the_reference_law_by_ks_lambda():
     lam = VibrationFLS()(p.Kn * 0.2, p.Kn * -0.35)
     tau, out_lambda = controller.outputs(u)[:2], controller.outputs(u)[2]
     assert out_lambda == lam
+    # One product more, in another order: a few ulps (45 allowed).
     np.testing.assert_allclose(tau, p.Ks * lam * np.array(base.outputs(u)[:2]), rtol=1e-14)
 
 
+@pytest.mark.numerics
 def test_joint_pid_tunes_each_joint_on_the_diagonal_of_m_and_integrates_its_error():
     p = ControllerParameters(law=LAW_JOINT_PID)
     controller = FuzzyController(params=p)

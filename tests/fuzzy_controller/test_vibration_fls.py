@@ -7,14 +7,13 @@ from flexible_robot_cosim.fmus.fuzzy_controller import VIBRATION_SYSTEM, Vibrati
 
 from ..fuzzy_inference.scikit_fuzzy import functions, sampled_sets, simulate
 
-pytestmark = pytest.mark.numerics  # also run at numpy's baseline (tests/README.md)
-
 
 @pytest.fixture(scope="module")
 def fls():
     return VibrationFLS()
 
 
+@pytest.mark.numerics
 def test_lambda_at_zero_deflection_is_one_sixth(fls):
     assert fls(0.0, 0.0) == pytest.approx(1.0 / 6.0, rel=1e-14)
 
@@ -33,6 +32,7 @@ def test_lambda_never_decreases_with_deflection_along_the_axes(fls):
     assert fls(5.0, 5.0) == pytest.approx(1.0 - 1.0 / 6.0)  # PMAX alone: its centroid
 
 
+@pytest.mark.numerics
 def test_fast_lambda_agrees_with_skfuzzy_control(fls):
     """skfuzzy aggregates the clipped output sets at its universe's samples (Δ = 1/2400) and
     so cuts every kink of the aggregate that lies between two samples: an error of order
@@ -43,6 +43,7 @@ def test_fast_lambda_agrees_with_skfuzzy_control(fls):
         assert fls(d1, d2) == pytest.approx(expected, abs=1e-6)
 
 
+@pytest.mark.numerics
 def test_the_sets_are_skfuzzys_sampled_triangles_exactly():
     assert functions(VIBRATION_SYSTEM) == sampled_sets(VIBRATION_SYSTEM)
 

@@ -12,9 +12,8 @@ from flexible_robot_cosim.fmus.shared.fuzzy_inference import definitions, mamdan
 
 from .scikit_fuzzy import functions, sampled_sets, simulate
 
-pytestmark = pytest.mark.numerics  # also run at numpy's baseline (tests/README.md)
 
-
+@pytest.mark.numerics
 def test_a_triangle_is_skfuzzys_trimf_sampled_and_interpolated():
     variable = TriangularVariable("x", 0.0, 2.0, 201, {"t": (0.5, 1.0, 1.5), "s": (0.0, 0.0, 0.7)})
     functions = variable.functions()
@@ -27,6 +26,7 @@ def test_a_triangle_is_skfuzzys_trimf_sampled_and_interpolated():
             assert functions[term](value) == pytest.approx(np.interp(value, x, samples), abs=1e-14)
 
 
+@pytest.mark.numerics
 def test_partition_closed_form_equals_the_generic_breakpoint_integration():
     rng = random.Random(5)
     for _ in range(5000):
@@ -50,10 +50,12 @@ IRREGULAR = TwoInputSystem(
      ("pos", "high"): "big"})
 
 
+@pytest.mark.numerics
 def test_the_sets_are_skfuzzys_sampled_triangles_exactly():
     assert functions(IRREGULAR) == sampled_sets(IRREGULAR)
 
 
+@pytest.mark.numerics
 def test_triangle_samples_are_skfuzzys_trimf_to_the_bit():
     rng = np.random.default_rng(8)
     for _ in range(300):
@@ -65,6 +67,7 @@ def test_triangle_samples_are_skfuzzys_trimf_to_the_bit():
                               fuzz.trimf(x, [a, b, c]))
 
 
+@pytest.mark.numerics
 def test_generic_path_agrees_with_skfuzzy_on_an_irregular_system():
     """skfuzzy's aggregate sampled at Δ = 10/4000 misses the kinks between samples: an error
     of order Δ² = 6e-6 (measured: 1.5e-6); 1e-5 allowed."""

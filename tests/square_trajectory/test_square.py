@@ -6,12 +6,11 @@ import pytest
 from flexible_robot_cosim.fmus.square_trajectory import SquareParameters, SquarePath
 from tests.clean_room.instance import open_instance
 
-pytestmark = pytest.mark.numerics  # also run at numpy's baseline (tests/README.md)
-
 
 CORNERS = [(6.3, -6.3), (6.3, 6.3), (-6.3, 6.3), (-6.3, -6.3), (6.3, -6.3)]
 
 
+@pytest.mark.numerics
 def test_corners_at_every_ten_seconds_at_rest():
     path = SquarePath()
     for k, corner in enumerate(CORNERS):
@@ -20,6 +19,7 @@ def test_corners_at_every_ten_seconds_at_rest():
         assert (vx, vy, ax, ay) == pytest.approx((0.0,) * 4, abs=1e-12)
 
 
+@pytest.mark.numerics
 def test_velocity_and_acceleration_are_the_derivatives_of_position():
     path = SquarePath(SquareParameters(side=5.0, cx=1.0, cy=-2.0, T_side=3.0))
     h = 1e-5
@@ -33,6 +33,7 @@ def test_velocity_and_acceleration_are_the_derivatives_of_position():
         np.testing.assert_allclose(now[4:6], acceleration, atol=1e-5)
 
 
+@pytest.mark.numerics
 def test_peak_speed_is_1_875_side_over_t_side():
     params = SquareParameters(side=12.6, T_side=10.0)
     path = SquarePath(params)
