@@ -61,6 +61,16 @@ class CleanRoom:
                                         f"\n{result.stdout}\n{result.stderr}")
 
 
+#: Set to the folder of a clean room already made (by a parent test run: test_across_cpus.py)
+#: to use it instead of making another.
+REUSED = "COSIM_TESTS_CLEAN_ROOM"
+
+
+def clean_room_in(folder: Path) -> CleanRoom:
+    """The clean room :func:`make_clean_room` made in ``folder``."""
+    return CleanRoom(folder / "venv" / "bin" / "python", folder / "harness")
+
+
 def make_clean_room(folder: Path, fmus) -> CleanRoom:
     """Create the venv in ``folder`` for ``fmus`` and copy the harness beside it."""
     subprocess.run([sys.executable, "-m", "venv", str(folder / "venv")], check=True)
@@ -69,7 +79,6 @@ def make_clean_room(folder: Path, fmus) -> CleanRoom:
     installed = subprocess.run([str(python), "-m", "pip", "install", "--quiet", *packages],
                                env=clean_environment(), capture_output=True, text=True)
     assert installed.returncode == 0, installed.stderr
-    harness_root = folder / "harness"
-    shutil.copytree(HARNESS, harness_root / "clean_room",
+    shutil.copytree(HARNESS, folder / "harness" / "clean_room",
                     ignore=shutil.ignore_patterns("__pycache__"))
-    return CleanRoom(python, harness_root)
+    return clean_room_in(folder)

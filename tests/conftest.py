@@ -4,13 +4,14 @@ where ``COSIM_TESTS_ROUND_OTHERWISE=1`` (the second run of test_across_cpus.py),
 every ``numerics`` test runs with the elementary functions rounded as on another CPU."""
 
 import os
+from pathlib import Path
 
 import pytest
 
 from flexible_robot_cosim.orchestrator.packaging.fmu_build import build_all
 from flexible_robot_cosim.orchestrator.ssp_io.package import pack_ssp
 
-from .clean_room_venv import make_clean_room
+from .clean_room_venv import REUSED, clean_room_in, make_clean_room
 from .other_rounding import ROUND_OTHERWISE, rounding_otherwise
 
 
@@ -61,6 +62,9 @@ def ssp_package3(built_fmus3, build_dir):
 
 @pytest.fixture(scope="session")
 def clean_room(built_fmus, built_fmus3, tmp_path_factory):
-    """A venv with fmpy, libcosimpy and the FMUs' requirements only (see tests/clean_room_venv.py)."""
+    """A venv with fmpy, libcosimpy and the FMUs' requirements only (see tests/clean_room_venv.py);
+    the one of the parent test run where it says so (``COSIM_TESTS_CLEAN_ROOM``)."""
+    if os.environ.get(REUSED):
+        return clean_room_in(Path(os.environ[REUSED]))
     return make_clean_room(tmp_path_factory.mktemp("clean_room"),
                            [*built_fmus.values(), *built_fmus3.values()])

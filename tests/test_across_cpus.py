@@ -27,6 +27,7 @@ import pytest
 
 from flexible_robot_cosim.orchestrator.master.scenario import run_scenario
 
+from .clean_room_venv import REUSED
 from .other_rounding import ROUND_OTHERWISE, rounding_otherwise
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -49,13 +50,13 @@ def _pytest(*arguments, env=None) -> subprocess.CompletedProcess:
 
 
 @pytest.mark.slow
-def test_the_numerical_tests_pass_at_numpys_baseline_with_elementary_functions_rounded_otherwise():
+def test_the_numerical_tests_pass_at_numpys_baseline_with_elementary_functions_rounded_otherwise(
+        clean_room):
     collected = re.search(r"(\d+)/\d+ tests collected", _pytest("--collect-only").stdout)
     assert collected, "no numerics test collected"
     disabled = dispatched_here()
-    env = {**os.environ, "NPY_DISABLE_CPU_FEATURES": " ".join(disabled), ROUND_OTHERWISE: "1"}
-    if not disabled:  # numpy refuses an empty list; the baseline is all it runs here anyway
-        del env["NPY_DISABLE_CPU_FEATURES"]
+    env = {**os.environ, "NPY_DISABLE_CPU_FEATURES": " ".join(disabled), ROUND_OTHERWISE: "1",
+           REUSED: str(clean_room.harness_root.parent)}  # this run's clean room: 23 s saved
     probe = "from tests.test_across_cpus import dispatched_here; print(*dispatched_here())"
     still = subprocess.run([sys.executable, "-c", probe], cwd=ROOT, env=env, capture_output=True,
                            text=True, check=True).stdout.split()

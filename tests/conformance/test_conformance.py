@@ -251,16 +251,16 @@ def test_the_cross_check_pair_is_what_the_independent_implementation_gives(case)
     assert_close_to_scale(case.reference(times, inputs[:, 1:]), reference[:, 1:], header[1:])
 
 
-#: The cases whose independent implementation calls transcendental functions (the square's
-#: is polynomial: its reference comes out bit-identical however they round).
-TRANSCENDENTAL = [c for c in CASES if c.model != "SquareTrajectory"]
+#: The cases whose stored pair the old tolerance (1e-13 of each element) refused when the
+#: elementary functions round otherwise (test_across_cpus.py runs every pair test so).
+ROUNDING_SENSITIVE = [c for c in CASES if c.model in ("FlexibleRobot", "FuzzyController")]
 
 
-@pytest.mark.parametrize("case", TRANSCENDENTAL, ids=lambda c: c.model)
+@pytest.mark.parametrize("case", ROUNDING_SENSITIVE, ids=lambda c: c.model)
 def test_the_cross_check_pair_holds_where_elementary_functions_round_otherwise(case):
     """As on another CPU (tests/other_rounding.py): sin, cos, exp, ... one ulp off.  The
-    tolerance of the old test (1e-13 of each element) failed so for the plant and the
-    controller; the reference must still be what the independent implementation gives."""
+    reference must still be what the independent implementation gives, to the tolerance
+    from the method's error."""
     _, inputs = read_csv(case.input_csv)
     header, reference = read_csv(case.reference_csv)
     times = cross_check_times()
