@@ -27,11 +27,14 @@ sweep: build
 study: build
 	$(BIN)/cosim study --seeds 10 --out study
 
+# The suite runs on TEST_WORKERS processes (pytest-xdist): about 9 minutes on 2 cores, 14 on one.
+TEST_WORKERS ?= 2
+
 test: install
-	$(BIN)/python -m pytest
+	$(BIN)/python -m pytest -n $(TEST_WORKERS)
 
 test-fast: install
-	$(BIN)/python -m pytest -m "not slow"
+	$(BIN)/python -m pytest -n $(TEST_WORKERS) -m "not slow"
 
 bench: build
 	$(BIN)/python benchmarks/plant_step.py
