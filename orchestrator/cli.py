@@ -28,9 +28,15 @@ def fmu_folder(build_dir: Path, fmi_version: int) -> Path:
 def _build(args) -> int:
     from .packaging.fmu_build import build_all
     from .ssp_io.package import pack_ssp
-    for version in FMI_VERSIONS:
-        for path in build_all(fmu_folder(args.build_dir, version), args.models or None, version):
-            print(f"built {path}")
+    if args.self_contained:
+        from .packaging.self_contained import build_self_contained
+        built = build_self_contained(args.build_dir, args.models or None)
+    else:
+        built = [path for version in FMI_VERSIONS
+                 for path in build_all(fmu_folder(args.build_dir, version), args.models or None,
+                                       version)]
+    for path in built:
+        print(f"built {path}")
     if not args.models:
         for version, name in SSP_NAMES.items():
             package = pack_ssp(fmu_folder(args.build_dir, version), args.build_dir / "ssp" / name)
@@ -255,6 +261,11 @@ def make_parser() -> argparse.ArgumentParser:
                        help=f"FMUs to build (default: all of {', '.join(FMU_SOURCES)})")
     build.add_argument("--build-dir", type=Path, default=DEFAULT_BUILD_DIR,
                        help="root folder of the build products")
+    build.add_argument("--self-contained", action="store_true",
+                       help="FMUs that bring their own Python (this interpreter's library, "
+                            "standard library and the FMU's packages, for x86-64 Linux): "
+                            "they run in any FMI tool with nothing installed (default: lean "
+                            "FMUs that run in the importer's Python)")
     build.set_defaults(handler=_build)
 
     describe = commands.add_parser("describe", formatter_class=formatter,

@@ -1,0 +1,28 @@
+"""Self-contained FMUs: Linux x86-64 FMUs that bring the Python they need.
+
+A lean FMU of ``cosim build`` runs its model in the importer's Python, so a C or C++ tool
+has to be pointed at one (``LD_PRELOAD``, ``PYTHONHOME``, ``PYTHONPATH``) and pays for a
+Python thread state at every call.  A self-contained FMU carries, under
+``resources/python/``, this interpreter's shared library, its standard library and the
+FMU's requirements (:mod:`.runtime`), and its binary is a small native layer of ours
+(:file:`native.c`, with the forwarders of :mod:`.forwarders`) in front of pythonfmu's, which
+starts that Python where the process has none and keeps the host's where it has one
+(:mod:`.build`).  It needs gcc and this interpreter's headers to be built.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+import tempfile
+
+from ..fmu_build import FMI_VERSIONS, build_all
+from .build import make_all_self_contained
+
+
+def build_self_contained(build_dir: Path, models=None) -> list[Path]:
+    """Build the FMUs as :func:`~..fmu_build.build_all` does, both FMI versions, and write
+    their self-contained twins to ``build_dir/fmus`` and ``build_dir/fmus3``."""
+    with tempfile.TemporaryDirectory(prefix="lean_") as scratch:
+        lean = {build_dir / folder: build_all(Path(scratch) / folder, models, version)
+                for version, folder in FMI_VERSIONS.items()}
+        return make_all_self_contained(lean)

@@ -1,0 +1,172 @@
+"""Make a self-contained FMU of a built one: the native layer in front of pythonfmu's binary,
+and the Python it needs under ``resources/python/`` (see the package's documentation)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+import re
+import shutil
+import subprocess
+import tempfile
+import zipfile
+
+from lxml import etree
+
+from .forwarders import HEADERS, forwarders_source
+from .runtime import PythonRuntime
+
+#: The Linux x86-64 binary folder of each FMI version; the Windows one, left out.
+PLATFORMS = {2: "linux64", 3: "x86_64-linux"}
+WINDOWS = {2: "win64", 3: "x86_64-windows"}
+
+NATIVE_SOURCE = Path(__file__).with_name("native.c")
+
+
+def original_binary(model_identifier: str) -> str:
+    """The file name pythonfmu's binary is renamed to, beside the native layer."""
+    return f"{model_identifier}_pythonfmu.so"
+
+
+def compile_native_layer(fmi_version: int, model_identifier: str, runtime: PythonRuntime,
+                         folder: Path) -> Path:
+    """``gcc`` the native layer of one FMU into ``folder/<model_identifier>.so``."""
+    (folder / "forwarders.inc").write_text(forwarders_source(fmi_version), encoding="utf-8")
+    output = folder / f"{model_identifier}.so"
+    defines = {"FMI_VERSION": str(fmi_version), "PLATFORM": f'"{PLATFORMS[fmi_version]}"',
+               "MODEL_IDENTIFIER": f'"{model_identifier}"',
+               "ORIGINAL_BINARY": f'"{original_binary(model_identifier)}"',
+               "PYTHON_LIBRARY": f'"{runtime.library.name}"',
+               "PYTHON_VERSION": f'"{runtime.version}"'}
+    compiler = shutil.which("gcc") or shutil.which("cc")
+    if compiler is None:
+        raise ValueError("a self-contained FMU's native layer is compiled with gcc, not found")
+    done = subprocess.run([compiler, "-O2", "-Wall", "-Werror", "-Wno-format-truncation",
+                           "-fPIC", "-shared", "-fvisibility=hidden",
+                           *(f"-D{k}={v}" for k, v in defines.items()),
+                           f"-I{runtime.include}", f"-I{HEADERS}", f"-I{folder}",
+                           "-o", str(output), str(NATIVE_SOURCE), "-ldl", "-lpthread"],
+                          capture_output=True, text=True)
+    if done.returncode != 0:
+        raise RuntimeError(f"compiling the native layer of {model_identifier} failed:\n"
+                           f"{done.stderr}")
+    return output
+
+
+def _model_identifiers(description: etree._Element) -> list[str]:
+    return [element.get("modelIdentifier") for element in description
+            if element.tag in ("CoSimulation", "ModelExchange")]
+
+
+def _self_contained_description(data: bytes) -> bytes:
+    """The model description with ``needsExecutionTool="false"``: the FMU needs none now."""
+    description = etree.fromstring(data)
+    for element in description:
+        if element.tag in ("CoSimulation", "ModelExchange"):
+            element.set("needsExecutionTool", "false")
+    return etree.tostring(description, xml_declaration=True, encoding="UTF-8")
+
+
+def glibc_needed(folder: Path) -> str:
+    """The newest ``GLIBC_x.y`` symbol version any shared library under ``folder`` needs."""
+    versions = set()
+    for library in folder.rglob("*.so*"):
+        if library.is_file():
+            versions.update(re.findall(rb"GLIBC_(\d+)\.(\d+)", library.read_bytes()))
+    major, minor = max((int(a), int(b)) for a, b in versions)
+    return f"{major}.{minor}"
+
+
+def runtime_archive(runtime: PythonRuntime, requirements, destination: Path) -> Path:
+    """A zip holding ``resources/python/`` laid out for ``requirements``: the start of every
+    self-contained FMU with those requirements (copied, not compressed again, per FMU)."""
+    with tempfile.TemporaryDirectory(prefix="runtime_") as scratch:
+        folder = runtime.copy_to(Path(scratch) / "python", requirements)
+        with zipfile.ZipFile(destination, "w", zipfile.ZIP_DEFLATED) as archive:
+            for file in sorted(folder.rglob("*")):
+                if file.is_file():
+                    archive.write(file, f"resources/python/{file.relative_to(folder)}")
+    return destination
+
+
+def requirements_of(fmu: Path) -> tuple[str, ...]:
+    """The lines of ``fmu``'s ``resources/requirements.txt``."""
+    with zipfile.ZipFile(fmu) as archive:
+        return tuple(archive.read("resources/requirements.txt").decode().split())
+
+
+def make_self_contained(fmu: Path, destination: Path, runtime: PythonRuntime,
+                        runtime_zip: Path) -> Path:
+    """Write the self-contained twin of the built ``fmu`` to ``destination/<name>.fmu``.
+
+    Parameters
+    ----------
+    fmu : Path
+        A lean FMU of ``cosim build`` (FMI 2.0 or 3.0).
+    destination : Path
+        Its folder (created if missing); not ``fmu``'s.
+    runtime : PythonRuntime
+        The interpreter the FMU carries.
+    runtime_zip : Path
+        The :func:`runtime_archive` of that interpreter for the FMU's requirements.
+
+    Returns
+    -------
+    Path
+        The new FMU.
+    """
+    destination.mkdir(parents=True, exist_ok=True)
+    target = destination / fmu.name
+    if target.resolve() == fmu.resolve():
+        raise ValueError(f"{fmu}: a self-contained FMU is written beside the lean one, not over it")
+    shutil.copyfile(runtime_zip, target)
+    with zipfile.ZipFile(fmu) as lean:
+        description = etree.fromstring(lean.read("modelDescription.xml"))
+        version = int(description.get("fmiVersion")[0])
+        identifiers = _model_identifiers(description)
+        platform = PLATFORMS[version]
+        with tempfile.TemporaryDirectory(prefix="native_") as scratch, \
+                zipfile.ZipFile(target, "a", zipfile.ZIP_DEFLATED) as archive:
+            for item in lean.infolist():
+                name = item.filename
+                if name.startswith(f"binaries/{WINDOWS[version]}/"):
+                    continue  # the Windows binary would need the importer's Python
+                data = lean.read(item)
+                if name == "modelDescription.xml":
+                    data = _self_contained_description(data)
+                binary = Path(name)
+                if name.startswith(f"binaries/{platform}/") and binary.stem in identifiers:
+                    name = f"binaries/{platform}/{original_binary(binary.stem)}"
+                archive.writestr(name, data)
+            for identifier in identifiers:
+                layer = compile_native_layer(version, identifier, runtime, Path(scratch))
+                archive.write(layer, f"binaries/{platform}/{identifier}.so")
+    return target
+
+
+def make_all_self_contained(fmus_by_folder: dict) -> list[Path]:
+    """The self-contained twins of lean FMUs, with the running interpreter.
+
+    Parameters
+    ----------
+    fmus_by_folder : dict
+        ``{destination folder: [lean FMU, ...]}``; one runtime archive serves every FMU with
+        the same requirements, in any folder.
+
+    Returns
+    -------
+    list of Path
+        The self-contained FMUs, in the order given.
+    """
+    runtime = PythonRuntime.of_this_interpreter()
+    made = []
+    with tempfile.TemporaryDirectory(prefix="runtimes_") as scratch:
+        archives = {}
+        for destination, fmus in fmus_by_folder.items():
+            for fmu in fmus:
+                requirements = requirements_of(fmu)
+                if requirements not in archives:
+                    archives[requirements] = runtime_archive(
+                        runtime, requirements, Path(scratch) / f"runtime{len(archives)}.zip")
+                made.append(make_self_contained(fmu, Path(destination), runtime,
+                                                archives[requirements]))
+    return made

@@ -1,0 +1,26 @@
+"""The self-contained build, made once per test session (about 45 s) beside the lean one."""
+
+import pytest
+
+from flexible_robot_cosim.orchestrator.packaging.fmu_build import FMI_VERSIONS
+from flexible_robot_cosim.orchestrator.packaging.self_contained import build_self_contained
+from flexible_robot_cosim.orchestrator.ssp_io.package import pack_ssp
+
+SSP_NAMES = {2: "FlexibleRobot.ssp", 3: "FlexibleRobot-fmi3.ssp"}
+
+
+@pytest.fixture(scope="session")
+def self_contained_dir(tmp_path_factory):
+    """A build folder as ``cosim build --self-contained`` writes it (FMUs and SSPs)."""
+    folder = tmp_path_factory.mktemp("self_contained")
+    build_self_contained(folder)
+    for version, name in SSP_NAMES.items():
+        pack_ssp(folder / FMI_VERSIONS[version], folder / "ssp" / name)
+    return folder
+
+
+@pytest.fixture(scope="session")
+def self_contained(self_contained_dir):
+    """``{fmi_version: {model: self-contained FMU}}``."""
+    return {version: {fmu.stem: fmu for fmu in sorted((self_contained_dir / folder).glob("*.fmu"))}
+            for version, folder in FMI_VERSIONS.items()}

@@ -1,0 +1,212 @@
+"""Self-contained FMUs (``cosim build --self-contained``): they run where no Python is, as
+fast as in our master, and exit cleanly; in Python hosts they equal the lean FMUs."""
+
+from __future__ import annotations
+
+import csv
+import json
+from pathlib import Path
+import subprocess
+import sys
+import zipfile
+
+import fmpy
+import numpy as np
+import pytest
+
+from flexible_robot_cosim.orchestrator.master.scenario import run_scenario
+from flexible_robot_cosim.orchestrator.packaging.self_contained.build import (
+    PLATFORMS, WINDOWS, original_binary)
+from tests.clean_room_venv import clean_environment
+from tests.hosts.c_host import compile_host, run_host, single_config, system_config
+from tests.hosts.test_c_host import HELD, START
+
+from .conftest import SSP_NAMES
+from .hidden_python import STILL_RUNS, can_hide, run_without_python
+
+pytestmark = pytest.mark.xdist_group("self_contained")  # one worker builds them
+
+VERSIONS = pytest.mark.parametrize("version", [2, 3], ids=["fmi2", "fmi3"])
+MODELS = pytest.mark.parametrize("model", sorted(HELD))
+
+
+@pytest.fixture(scope="module")
+def hosts(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("host")
+    return {version: compile_host(folder, version) for version in (2, 3)}
+
+
+def _table(stdout):
+    return np.array([[float(v) for v in line.split(",")] for line in stdout.splitlines()])
+
+
+@VERSIONS
+def test_each_fmu_carries_its_python_and_needs_no_execution_tool(self_contained, version):
+    for model, fmu in self_contained[version].items():
+        description = fmpy.read_model_description(str(fmu))
+        kinds = [k for k in (description.coSimulation, description.modelExchange) if k]
+        assert kinds and all(k.needsExecutionTool is False for k in kinds), model
+        with zipfile.ZipFile(fmu) as archive:
+            names = set(archive.namelist())
+            requirements = archive.read("resources/requirements.txt").decode().split()
+        identifier = kinds[0].modelIdentifier
+        platform = PLATFORMS[version]
+        assert {f"binaries/{platform}/{identifier}.so",
+                f"binaries/{platform}/{original_binary(identifier)}"} <= names, model
+        assert not any(n.startswith(f"binaries/{WINDOWS[version]}/") for n in names), model
+        assert any(n.startswith("resources/python/lib/libpython3") for n in names), model
+        assert "resources/python/lib/python3.11/encodings/__init__.py" in names, model
+        for requirement in requirements:
+            package = requirement.split(">")[0]
+            assert f"resources/python/site-packages/{package}/__init__.py" in names, model
+        assert not any("/tests/" in n or n.endswith((".h", ".pyi")) for n in names), model
+        assert fmu.stat().st_size < 100e6, (model, fmu.stat().st_size)
+
+
+@VERSIONS
+@MODELS
+def test_each_fmu_alone_in_the_c_host_with_nothing_set_equals_fmpy_on_the_lean_fmu(
+        hosts, self_contained, fmus_by_version, tmp_path, model, version):
+    config, outputs = single_config(self_contained[version][model], tmp_path,
+                                    START.get(model, {}), HELD[model], 500)
+    result = run_host(hosts[version], config, environment={})
+    assert result.returncode == 0, result.stderr[-3000:]
+    lean = fmpy.simulate_fmu(str(fmus_by_version[version][model]), stop_time=0.5,
+                             step_size=1e-3, output_interval=1e-3,
+                             start_values={**START.get(model, {}), **HELD[model]})
+    np.testing.assert_allclose(_table(result.stdout)[:, 1:],
+                               np.column_stack([lean[name] for name in outputs]),
+                               rtol=1e-12, atol=1e-14)
+
+
+def _master_columns(ssp_package, folder, stop_time=2.0):
+    run_scenario(ssp_package, "baseline", folder, stop_time=stop_time, algorithm="jacobi",
+                 progress=False)
+    with open(folder / "baseline" / "results.csv", encoding="utf-8") as stream:
+        return list(csv.DictReader(stream))
+
+
+def _assert_bit_identical(stdout, columns, rows):
+    ours = _table(stdout)
+    compared = [name for name in columns if name in rows[0]]
+    assert len(compared) >= 20 and ours.shape[0] == len(rows), (compared, ours.shape)
+    for name in compared:
+        np.testing.assert_array_equal(ours[:, 1 + columns.index(name)],
+                                      [float(row[name]) for row in rows], err_msg=name)
+
+
+@VERSIONS
+def test_the_closed_loop_in_the_c_host_with_nothing_set_is_bit_identical_to_our_master(
+        hosts, self_contained_dir, ssp_package, ssp_package3, tmp_path, version):
+    config, columns = system_config(self_contained_dir / "ssp" / SSP_NAMES[version], "baseline",
+                                    tmp_path, 2.0)
+    result = run_host(hosts[version], config, environment={})
+    assert result.returncode == 0, result.stderr[-3000:]
+    lean = {2: ssp_package, 3: ssp_package3}[version]
+    _assert_bit_identical(result.stdout, columns, _master_columns(lean, tmp_path / "master"))
+
+
+needs_hiding = pytest.mark.skipif(can_hide() is not None, reason=str(can_hide()))
+
+
+@needs_hiding
+@VERSIONS
+def test_with_every_python_of_the_machine_hidden_the_loop_still_runs_bit_identical(
+        hosts, self_contained_dir, ssp_package, ssp_package3, clean_room, tmp_path, version):
+    config, columns = system_config(self_contained_dir / "ssp" / SSP_NAMES[version], "baseline",
+                                    tmp_path, 2.0)
+    result = run_without_python([hosts[version], config],
+                                extra=[clean_room.python.parent.parent])
+    assert result.returncode != STILL_RUNS, result.stdout
+    assert result.returncode == 0, result.stdout[-2000:] + result.stderr[-3000:]
+    lean = {2: ssp_package, 3: ssp_package3}[version]
+    _assert_bit_identical(result.stdout, columns, _master_columns(lean, tmp_path / "master"))
+
+
+@needs_hiding
+@VERSIONS
+@MODELS
+def test_with_every_python_hidden_each_fmu_alone_equals_fmpy_on_the_lean_fmu(
+        hosts, self_contained, fmus_by_version, clean_room, tmp_path, model, version):
+    config, outputs = single_config(self_contained[version][model], tmp_path,
+                                    START.get(model, {}), HELD[model], 200)
+    result = run_without_python([hosts[version], config], extra=[clean_room.python.parent.parent])
+    assert result.returncode == 0, result.stdout[-2000:] + result.stderr[-3000:]
+    lean = fmpy.simulate_fmu(str(fmus_by_version[version][model]), stop_time=0.2,
+                             step_size=1e-3, output_interval=1e-3,
+                             start_values={**START.get(model, {}), **HELD[model]})
+    np.testing.assert_allclose(_table(result.stdout)[:, 1:],
+                               np.column_stack([lean[name] for name in outputs]),
+                               rtol=1e-12, atol=1e-14)
+
+
+def _without(fmu: Path, prefix: str, destination: Path) -> Path:
+    """A copy of ``fmu`` without the members whose names start with ``prefix``."""
+    destination.parent.mkdir(parents=True, exist_ok=True)
+    with zipfile.ZipFile(fmu) as source, zipfile.ZipFile(destination, "w") as target:
+        removed = 0
+        for item in source.infolist():
+            if item.filename.startswith(prefix):
+                removed += 1
+            else:
+                target.writestr(item, source.read(item))
+    assert removed, prefix
+    return destination
+
+
+#: A runtime damaged or removed, and what the FMU logs then.
+DAMAGED = [("resources/python/lib/libpython3", "cannot load the bundled Python library"),
+           ("resources/python/lib/python3.11/encodings/", "cannot start the bundled Python"),
+           ("resources/python/site-packages/numpy/", "No module named 'numpy'")]
+
+
+@VERSIONS
+@pytest.mark.parametrize("removed, message", DAMAGED, ids=["libpython", "stdlib", "numpy"])
+def test_a_damaged_runtime_is_a_logged_failure_and_no_instance_never_a_crash(
+        hosts, self_contained, tmp_path, version, removed, message):
+    fmu = _without(self_contained[version]["Estimator"], removed,
+                   tmp_path / "damaged" / "Estimator.fmu")
+    config, _ = single_config(fmu, tmp_path, {}, HELD["Estimator"], 10)
+    result = run_host(hosts[version], config, environment={})
+    assert result.returncode == 1, (result.returncode, result.stderr[-3000:])  # no signal
+    assert message in result.stdout + result.stderr, result.stderr[-3000:]
+    assert "Instantiate of alone failed" in result.stderr
+
+
+_SIMULATE_EACH = """
+import json, sys
+import fmpy, numpy as np
+out = {}
+for path in json.loads(sys.argv[1]):
+    result = fmpy.simulate_fmu(path, stop_time=0.2, step_size=1e-3, output_interval=1e-3)
+    out[path] = {name: result[name].tolist() for name in result.dtype.names}
+json.dump(out, open(sys.argv[2], "w"))
+print("scipy" in sys.modules, end="")
+"""
+
+
+def test_in_a_venv_with_fmpy_alone_each_fmu_equals_the_lean_one(self_contained, fmus_by_version,
+                                                                 tmp_path):
+    """fmpy installs numpy but not scipy: the controller takes scipy from its bundle."""
+    from importlib.metadata import version as installed
+    venv = tmp_path / "venv"
+    subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True)
+    python = venv / "bin" / "python"
+    subprocess.run([str(python), "-m", "pip", "install", "--quiet", f"fmpy=={installed('fmpy')}"],
+                   check=True, env=clean_environment(), capture_output=True)
+    lacks = subprocess.run([str(python), "-c", "import scipy"], capture_output=True)
+    assert lacks.returncode != 0, "the venv has scipy"
+    paths = {str(fmu): fmus_by_version[v][m] for v in (2, 3)
+             for m, fmu in self_contained[v].items() if m != "FlexibleRobotME"}
+    done = subprocess.run([str(python), "-c", _SIMULATE_EACH, json.dumps(list(paths)),
+                           str(tmp_path / "out.json")], env=clean_environment(),
+                          capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr[-3000:]
+    assert done.stdout == "True"  # the bundled scipy served
+    results = json.loads((tmp_path / "out.json").read_text())
+    for path, lean in paths.items():
+        expected = fmpy.simulate_fmu(str(lean), stop_time=0.2, step_size=1e-3,
+                                     output_interval=1e-3)
+        for name in expected.dtype.names:
+            np.testing.assert_allclose(results[path][name], expected[name], rtol=1e-12,
+                                       atol=1e-14, err_msg=f"{path} {name}")
