@@ -6,6 +6,8 @@ from __future__ import annotations
 import csv
 import json
 from pathlib import Path
+import platform
+import re
 import subprocess
 import sys
 import zipfile
@@ -50,9 +52,8 @@ def test_each_fmu_carries_its_python_and_needs_no_execution_tool(self_contained,
             names = set(archive.namelist())
             requirements = archive.read("resources/requirements.txt").decode().split()
         identifier = kinds[0].modelIdentifier
-        platform = PLATFORMS[version]
-        assert {f"binaries/{platform}/{identifier}.so",
-                f"binaries/{platform}/{original_binary(identifier)}"} <= names, model
+        folder = f"binaries/{PLATFORMS[version]}"
+        assert {f"{folder}/{identifier}.so", f"{folder}/{original_binary(identifier)}"} <= names, model
         assert not any(n.startswith(f"binaries/{WINDOWS[version]}/") for n in names), model
         assert any(n.startswith("resources/python/lib/libpython3") for n in names), model
         assert "resources/python/lib/python3.11/encodings/__init__.py" in names, model
@@ -61,6 +62,10 @@ def test_each_fmu_carries_its_python_and_needs_no_execution_tool(self_contained,
             assert f"resources/python/site-packages/{package}/__init__.py" in names, model
         assert not any("/tests/" in n or n.endswith((".h", ".pyi")) for n in names), model
         assert fmu.stat().st_size < 100e6, (model, fmu.stat().st_size)
+        with zipfile.ZipFile(fmu) as archive:
+            page = archive.read("documentation/index.html").decode()
+        assert re.search(r"glibc 2\.\d+ or newer", page), model
+        assert f"CPython {platform.python_version()}" in page and "x86-64" in page, model
 
 
 @VERSIONS
@@ -210,3 +215,15 @@ def test_in_a_venv_with_fmpy_alone_each_fmu_equals_the_lean_one(self_contained, 
         for name in expected.dtype.names:
             np.testing.assert_allclose(results[path][name], expected[name], rtol=1e-12,
                                        atol=1e-14, err_msg=f"{path} {name}")
+
+
+@VERSIONS
+def test_our_master_through_the_self_contained_package_writes_the_lean_ones_bytes(
+        self_contained_dir, ssp_package, ssp_package3, tmp_path, version):
+    """In a Python host the FMUs use its interpreter: the same results, bit for bit."""
+    lean = {2: ssp_package, 3: ssp_package3}[version]
+    for package, folder in ((lean, tmp_path / "lean"),
+                            (self_contained_dir / "ssp" / SSP_NAMES[version], tmp_path / "sc")):
+        run_scenario(package, "fls-lqg-flaekf", folder, stop_time=1.0, progress=False)
+    assert (tmp_path / "lean" / "fls-lqg-flaekf" / "results.csv").read_bytes() \
+        == (tmp_path / "sc" / "fls-lqg-flaekf" / "results.csv").read_bytes()

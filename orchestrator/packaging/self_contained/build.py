@@ -3,7 +3,10 @@ and the Python it needs under ``resources/python/`` (see the package's documenta
 
 from __future__ import annotations
 
+import html
+import json
 from pathlib import Path
+from platform import python_version
 import re
 import shutil
 import subprocess
@@ -66,14 +69,13 @@ def _self_contained_description(data: bytes) -> bytes:
     return etree.tostring(description, xml_declaration=True, encoding="UTF-8")
 
 
-def glibc_needed(folder: Path) -> str:
-    """The newest ``GLIBC_x.y`` symbol version any shared library under ``folder`` needs."""
-    versions = set()
-    for library in folder.rglob("*.so*"):
-        if library.is_file():
-            versions.update(re.findall(rb"GLIBC_(\d+)\.(\d+)", library.read_bytes()))
-    major, minor = max((int(a), int(b)) for a, b in versions)
-    return f"{major}.{minor}"
+def glibc_versions(data: bytes) -> set[tuple[int, int]]:
+    """The ``GLIBC_x.y`` symbol versions a shared library's bytes name."""
+    return {(int(a), int(b)) for a, b in re.findall(rb"GLIBC_(\d+)\.(\d+)", data)}
+
+
+#: What the runtime archive records of itself (``resources/python/runtime.json``).
+RUNTIME_RECORD = "resources/python/runtime.json"
 
 
 def runtime_archive(runtime: PythonRuntime, requirements, destination: Path) -> Path:
@@ -81,11 +83,62 @@ def runtime_archive(runtime: PythonRuntime, requirements, destination: Path) -> 
     self-contained FMU with those requirements (copied, not compressed again, per FMU)."""
     with tempfile.TemporaryDirectory(prefix="runtime_") as scratch:
         folder = runtime.copy_to(Path(scratch) / "python", requirements)
+        glibc = set()
         with zipfile.ZipFile(destination, "w", zipfile.ZIP_DEFLATED) as archive:
             for file in sorted(folder.rglob("*")):
                 if file.is_file():
                     archive.write(file, f"resources/python/{file.relative_to(folder)}")
+                    if ".so" in file.name:
+                        glibc |= glibc_versions(file.read_bytes())
+            archive.writestr(RUNTIME_RECORD, json.dumps({
+                "python": python_version(), "requirements": list(requirements),
+                "glibc": max(glibc),
+                "cpu_baseline": _cpu_baseline() if "numpy" in _names(requirements) else "x86-64"}))
     return destination
+
+
+def _names(requirements) -> set[str]:
+    return {re.split(r"[<>=!~;\[ ]", r, maxsplit=1)[0] for r in requirements}
+
+
+def _cpu_baseline() -> str:
+    """The x86-64 level the bundled numpy was compiled for (its dispatch's baseline)."""
+    try:
+        from numpy._core._multiarray_umath import __cpu_baseline__
+    except ImportError:
+        return "x86-64"
+    return {"X86_V2": "x86-64-v2 (SSE4.2, POPCNT)", "X86_V3": "x86-64-v3 (AVX2)"}.get(
+        __cpu_baseline__[-1] if __cpu_baseline__ else "", "x86-64")
+
+
+_TARGET = """
+
+Self-contained build (x86-64 Linux)
+-----------------------------------
+This FMU brings the Python it runs in: CPython {python}, its standard library and {packages}
+under resources/python/.  Its binary (binaries/{platform}/{identifier}.so) is a native
+layer in front of pythonfmu's ({original}).  In a process without Python (a C or C++ tool) it
+starts the bundled interpreter at the first instantiation; in a process that runs Python it uses that
+interpreter and takes from the bundle only the packages the host lacks (Python {version} hosts).
+Nothing needs to be installed or set, and nothing beyond the FMI functions needs to be called.
+
+What the target machine needs: x86-64 Linux with glibc {glibc} or newer (the newest symbol
+version its binaries ask for) and a CPU of at least {cpu}.  There is no Windows binary: the Windows build of pythonfmu needs the importer's Python (the lean FMU).
+
+When it cannot start, the instantiation returns NULL and the importer's logger gets one message
+that begins "{identifier} (self-contained):" and names what is missing: the bundled Python
+library, the interpreter's start (its standard library), or a module of the model.
+"""
+
+
+def _documented(page: bytes, record: dict, identifier: str, platform: str, glibc) -> bytes:
+    """The FMU's documentation page with what its self-contained build needs of the target."""
+    text = _TARGET.format(python=record["python"], version=record["python"].rsplit(".", 1)[0],
+                          packages=", ".join(record["requirements"]) or "no other package",
+                          platform=platform, identifier=identifier,
+                          original=original_binary(identifier), glibc="%d.%d" % glibc,
+                          cpu=record["cpu_baseline"])
+    return page.replace(b"</pre>", html.escape(text).encode() + b"</pre>", 1)
 
 
 def requirements_of(fmu: Path) -> tuple[str, ...]:
@@ -119,6 +172,8 @@ def make_self_contained(fmu: Path, destination: Path, runtime: PythonRuntime,
     if target.resolve() == fmu.resolve():
         raise ValueError(f"{fmu}: a self-contained FMU is written beside the lean one, not over it")
     shutil.copyfile(runtime_zip, target)
+    with zipfile.ZipFile(runtime_zip) as runtime_only:
+        record = json.loads(runtime_only.read(RUNTIME_RECORD))
     with zipfile.ZipFile(fmu) as lean:
         description = etree.fromstring(lean.read("modelDescription.xml"))
         version = int(description.get("fmiVersion")[0])
@@ -130,6 +185,8 @@ def make_self_contained(fmu: Path, destination: Path, runtime: PythonRuntime,
                 name = item.filename
                 if name.startswith(f"binaries/{WINDOWS[version]}/"):
                     continue  # the Windows binary would need the importer's Python
+                if name == "documentation/index.html":
+                    continue  # written below, with what the target needs
                 data = lean.read(item)
                 if name == "modelDescription.xml":
                     data = _self_contained_description(data)
@@ -137,9 +194,15 @@ def make_self_contained(fmu: Path, destination: Path, runtime: PythonRuntime,
                 if name.startswith(f"binaries/{platform}/") and binary.stem in identifiers:
                     name = f"binaries/{platform}/{original_binary(binary.stem)}"
                 archive.writestr(name, data)
+            glibc = {tuple(record["glibc"])}
             for identifier in identifiers:
                 layer = compile_native_layer(version, identifier, runtime, Path(scratch))
                 archive.write(layer, f"binaries/{platform}/{identifier}.so")
+                glibc |= glibc_versions(layer.read_bytes())
+                glibc |= glibc_versions(lean.read(f"binaries/{platform}/{identifier}.so"))
+            page = _documented(lean.read("documentation/index.html"), record, identifiers[0],
+                               platform, max(glibc))
+            archive.writestr("documentation/index.html", page)
     return target
 
 
