@@ -67,7 +67,7 @@ def _package(args) -> Path:
 def _export(args) -> int:
     from .packaging.export import export
     versions = list(FMI_VERSIONS) if args.fmi_version is None else [args.fmi_version]
-    files = export(args.build_dir, args.destination, versions)
+    files = export(args.build_dir, args.destination, versions, args.self_contained)
     print(f"exported {len(files)} files to {args.destination} (see {args.destination / 'README.md'})")
     return 0
 
@@ -303,6 +303,10 @@ def make_parser() -> argparse.ArgumentParser:
     exporting.add_argument("--build-dir", type=Path, default=DEFAULT_BUILD_DIR,
                            help="root folder of the build products")
     add_version_option(exporting, default=None)
+    exporting.add_argument("--self-contained", action="store_true",
+                           help="export self-contained FMUs, made from the build's lean ones "
+                                "(see 'cosim build --self-contained'); a build of "
+                                "self-contained FMUs is exported as such either way")
     exporting.set_defaults(handler=_export)
 
     listing = commands.add_parser("list", formatter_class=formatter,

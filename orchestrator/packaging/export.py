@@ -8,6 +8,7 @@ machine).
 
 from __future__ import annotations
 
+import json
 import shutil
 import site
 import sys
@@ -37,9 +38,24 @@ def _requirements(fmu: Path) -> list[str]:
 PACKAGES = {2: ("FlexibleRobot.ssp", "fmus"), 3: ("FlexibleRobot-fmi3.ssp", "fmus3")}
 
 
-def export(build_dir: Path, destination: Path, versions=(2, 3)) -> list[Path]:
+def export(build_dir: Path, destination: Path, versions=(2, 3),
+           self_contained: bool = False) -> list[Path]:
     """Copy the built FMUs and SSP packages of ``versions``, and the parameter sets, into
     ``destination`` and write its README.
+
+    Parameters
+    ----------
+    build_dir : Path
+        The build folder of ``cosim build`` (lean or self-contained FMUs).
+    destination : Path
+        The folder to write.
+    versions : sequence of int
+        The FMI versions to export.
+    self_contained : bool
+        Export self-contained FMUs (:mod:`.self_contained`), made from the lean ones of the
+        build where it holds lean ones; with the FMI 2.0 SSP, the system FMU carries one
+        runtime for its four FMUs.  A build of self-contained FMUs is exported as such
+        either way.
 
     Raises
     ------
@@ -54,26 +70,36 @@ def export(build_dir: Path, destination: Path, versions=(2, 3)) -> list[Path]:
     if missing:
         raise ValueError(f"not built: {', '.join(missing)}; run 'cosim build' first")
     (destination / "scenarios").mkdir(parents=True, exist_ok=True)
+    from .self_contained.build import is_self_contained, make_all_self_contained
+    already = all(is_self_contained(f) for fmus, _ in built.values() for f in fmus)
+    convert = self_contained and not already
+    if convert:
+        from ..ssp_io.package import pack_ssp
+        made = make_all_self_contained({destination / PACKAGES[version][1]: fmus
+                                        for version, (fmus, _) in built.items()})
     written = []
     for version, (fmus, package) in built.items():
         folder = destination / PACKAGES[version][1]
         folder.mkdir(exist_ok=True)
-        written += [Path(shutil.copy2(f, folder / f.name)) for f in fmus]
-        written.append(Path(shutil.copy2(package, destination / package.name)))
+        if convert:
+            written += [m for m in made if m.parent == folder]
+            written.append(pack_ssp(folder, destination / package.name))
+        else:
+            written += [Path(shutil.copy2(f, folder / f.name)) for f in fmus]
+            written.append(Path(shutil.copy2(package, destination / package.name)))
     written += [Path(shutil.copy2(s, destination / "scenarios" / s.name))
                 for s in sorted((SOURCE_FOLDER / "scenarios").glob("*.ssv"))]
+    kind = convert or already
     if 2 in built:
-        written.append(build_system_fmu(built[2][1], destination))
+        written.append(build_system_fmu(destination / PACKAGES[2][0], destination, kind))
+    first = next(iter(built))
     readme = destination / "README.md"
-    readme.write_text(_readme(next(iter(built.values()))[0], list(built)), encoding="utf-8")
+    readme.write_text(_readme([destination / PACKAGES[first][1] / f.name for f in built[first][0]],
+                              list(built), kind), encoding="utf-8")
     return [*written, readme]
 
 
-def _readme(fmus, versions) -> str:
-    env = python_environment()
-    rows = "\n".join(f"| `fmus/{f.name}` | {', '.join(_requirements(f)) or '(standard library only)'} |"
-                     for f in fmus)
-    all_requirements = sorted({r for f in fmus for r in _requirements(f)})
+def _readme(fmus, versions, self_contained=False) -> str:
     return f"""# Flexible-robot FMUs and SSP, exported
 
 Green & Sasiadek's flexible two-link robot control system as co-simulation FMUs written in
@@ -104,21 +130,7 @@ The two versions give bit-identical results. In FMI 3.0, `fmi3DoStep` leaves
 only the status and `terminateSimulation`); these FMUs have no events and never return
 early, so initialise them to false.
 
-## 1. The Python the FMUs need
-
-A pythonfmu FMU runs its model in the Python interpreter of the process that loads it.
-That interpreter (Python ≥ 3.11) must have these packages:
-
-| FMU | requirements (in the FMU's `resources/requirements.txt`) |
-|---|---|
-{rows}
-
-Install them into that interpreter with pip, or let pythonfmu read each FMU's own file:
-
-```sh
-python -m pip install {' '.join(repr(r) for r in all_requirements)}
-python -m pythonfmu deploy -f fmus/Estimator.fmu      # one FMU at a time
-```
+{_python_section(fmus, self_contained).rstrip()}
 
 ## 2. Python hosts (fmpy, libcosimpy, ecospy)
 
@@ -143,7 +155,116 @@ another scenario, set its parameters (`scenarios/<id>.ssv`) as start values befo
 initialisation: with libcosim `execution.integer_initial_value(...)` and friends, with ecos
 `simulation.set_integer("estimator::mode", 2)` etc. before `simulation.init(0.0)`.
 
-## 3. Hosts that are not Python programs (OMSimulator, fmuCheck, Simulink, Dymola, the libcosim or ecos command lines, your own C or C++ importer)
+{_native_section(self_contained).rstrip()}
+
+## 4. What to expect from these FMUs
+
+- Log messages reach the importer only when it instantiates with logging on (pythonfmu).
+- Invalid parameters are logged with status `fmi2Error` (category `logStatusError`) at
+  initialisation, naming each parameter and its value; the FMU then outputs NaN and refuses
+  every step with `fmi2Discard`. A non-finite input or a diverging state discards the step
+  with a message naming it and the simulated time. No Python exception ever leaves an FMU
+  (pythonfmu would turn it into `fmi2Fatal` and corrupt the interpreter).
+- `canGetAndSetFMUstate` and `canSerializeFMUstate` are true: the FMU state is the whole
+  state (noise generators, filter covariance and residual window, controller integrators),
+  serialized as JSON; a rerun from a restored state is bit-identical.
+- Misuse (a fixed parameter set after initialisation, a set of an output or of an unknown
+  value reference, a step outside step mode or with a bad step size or time) is refused
+  and logged, never fatal; pythonfmu cannot return `fmi2Error`, so refused sets return OK
+  and refused steps `fmi2Discard`. Each FMU's `documentation/index.html` has the full table
+  and pythonfmu's limits.
+- Tunable: the plant's noise levels and the controller's gains (`Kp`, `Kd`, `Ks`, `Kn`,
+  `pid_omega`, `pid_zeta`), taken from the next step. Any communication step size works
+  (the plant sub-steps to at most 1 ms).
+- The Estimator and the FuzzyController have direct feedthrough (declared exactly in
+  `ModelStructure`); the plant and the trajectory have none.
+
+## 5. The whole closed loop as one FMU (`FlexibleRobotSystem.fmu`)
+
+For a tool that imports one FMU but no SSP (Simulink's FMU block, the paper's own tool):
+fmu-manipulation-toolbox's `fmucontainer` packs the four FMI 2.0 FMUs, wired as the SSD
+wires them, into one FMI 2.0 co-simulation FMU (sequential mode, in the order
+trajectory → plant → estimator → controller). Import it as any co-simulation FMU, {_system_needs(self_contained)}; its step is 1 ms.
+
+- Parameters: every parameter of the four FMUs, named `instance.parameter` as in
+  `scenarios/*.ssv` (`estimator.mode`, `controller.fls`, `controller.lqg`, `controller.law`,
+  `controller.Ks`, `controller.Kn`, `plant.seed`, ...). Their start values are the baseline's
+  (the SSD's default bindings): to run another scenario, set that scenario's values.
+- Outputs: {", ".join(f"`{name}`" for _, name in OUTPUTS)}.
+
+It computes what the project's master computes in Gauss-Seidel mode exactly (bit for bit)
+when no FMU has both memory and direct feedthrough (`baseline`: the estimator passes the
+measurements through and the PD law is memoryless). Otherwise it differs: the container
+reads an FMU's outputs right after stepping it, with the inputs it had before the step, so
+the filter's estimate pairs its new prior with the previous measurement and the PID's torque
+its new integral with the previous error (a one-step lag, as in ecos); the tracking is of
+the same quality (RMS tracking error within 25 % over 2 s, tested) but the numbers are not
+those of `cosim run`.
+"""
+
+def _system_needs(self_contained: bool) -> str:
+    if self_contained:
+        return ("with nothing installed or set: it carries one Python runtime\n"
+                "(`resources/python`) that its four self-contained FMUs share")
+    return "with the\nPython of section 1 (and, outside Python, the environment of section 3)"
+
+
+def _python_section(fmus, self_contained: bool) -> str:
+    """Section 1: the Python the FMUs need (lean), or what they carry (self-contained)."""
+    if self_contained:
+        return _carried_python_section(fmus)
+    rows = "\n".join(f"| `fmus/{f.name}` | {', '.join(_requirements(f)) or '(standard library only)'} |"
+                     for f in fmus)
+    all_requirements = sorted({r for f in fmus for r in _requirements(f)})
+    return f"""## 1. The Python the FMUs need
+
+A pythonfmu FMU runs its model in the Python interpreter of the process that loads it.
+That interpreter (Python ≥ 3.11) must have these packages:
+
+| FMU | requirements (in the FMU's `resources/requirements.txt`) |
+|---|---|
+{rows}
+
+Install them into that interpreter with pip, or let pythonfmu read each FMU's own file:
+
+```sh
+python -m pip install {' '.join(repr(r) for r in all_requirements)}
+python -m pythonfmu deploy -f fmus/Estimator.fmu      # one FMU at a time
+```"""
+
+
+def _carried_python_section(fmus) -> str:
+    from .self_contained.build import carried_packages
+    records = {f.name: json.loads(zipfile.ZipFile(f).read("resources/python/runtime.json"))
+               for f in fmus}
+    rows = "\n".join(f"| `fmus/{f.name}` | CPython {records[f.name]['python']}, "
+                     f"{carried_packages(records[f.name])} | {f.stat().st_size / 1e6:.0f} MB |"
+                     for f in fmus)
+    python = next(iter(records.values()))["python"]
+    return f"""## 1. The Python the FMUs need: none, they carry it
+
+These are *self-contained* FMUs (`cosim export --self-contained`): each carries under
+`resources/python/` the Python it runs in, CPython {python} with its standard library and
+the FMU's packages, and its binary, a small native layer in front of pythonfmu's, starts it
+where the importing process has no Python. Nothing needs to be installed or set.
+
+| FMU | carries | size |
+|---|---|---|
+{rows}
+
+What the target needs (each FMU's `documentation/index.html` says it too): x86-64 Linux with
+glibc {"%d.%d" % max(tuple(r["glibc"]) for r in records.values())} or newer and a CPU of at least x86-64-v2 (numpy's baseline). The FMUs carry
+no Windows binary (pythonfmu's needs the importer's Python there): on Windows, use the lean
+FMUs of a plain `cosim export`.
+"""
+
+
+def _native_section(self_contained: bool) -> str:
+    """Section 3: hosts that are not Python programs."""
+    if self_contained:
+        return _NATIVE_SELF_CONTAINED
+    env = python_environment()
+    return f"""## 3. Hosts that are not Python programs (OMSimulator, fmuCheck, Simulink, Dymola, the libcosim or ecos command lines, your own C or C++ importer)
 
 The FMU's binary starts an embedded interpreter: it must find libpython, the standard
 library and the packages. On the machine that exported this folder:
@@ -174,50 +295,30 @@ Troubleshooting (each one a test of that suite):
 |---|---|
 | `undefined symbol: _Py...` when the binary is loaded | `LD_PRELOAD` of libpython (the binaries do not link it) |
 | `Fatal py exception encountered: [ctor] findClass` with `No module named 'numpy'` (or scipy), and `fmi2Instantiate` returns NULL | `PYTHONPATH` to the packages of section 1 |
-| `No module named 'encodings'` and the process stops | a wrong `PYTHONHOME` (unset works where the interpreter finds its prefix beside its library, as on the exporting machine) |
+| `No module named 'encodings'` and the process stops | a wrong `PYTHONHOME` (unset works where the interpreter finds its prefix beside its library, as on the exporting machine) |"""
 
-## 4. What to expect from these FMUs
 
-- Log messages reach the importer only when it instantiates with logging on (pythonfmu).
-- Invalid parameters are logged with status `fmi2Error` (category `logStatusError`) at
-  initialisation, naming each parameter and its value; the FMU then outputs NaN and refuses
-  every step with `fmi2Discard`. A non-finite input or a diverging state discards the step
-  with a message naming it and the simulated time. No Python exception ever leaves an FMU
-  (pythonfmu would turn it into `fmi2Fatal` and corrupt the interpreter).
-- `canGetAndSetFMUstate` and `canSerializeFMUstate` are true: the FMU state is the whole
-  state (noise generators, filter covariance and residual window, controller integrators),
-  serialized as JSON; a rerun from a restored state is bit-identical.
-- Misuse (a fixed parameter set after initialisation, a set of an output or of an unknown
-  value reference, a step outside step mode or with a bad step size or time) is refused
-  and logged, never fatal; pythonfmu cannot return `fmi2Error`, so refused sets return OK
-  and refused steps `fmi2Discard`. Each FMU's `documentation/index.html` has the full table
-  and pythonfmu's limits.
-- Tunable: the plant's noise levels and the controller's gains (`Kp`, `Kd`, `Ks`, `Kn`,
-  `pid_omega`, `pid_zeta`), taken from the next step. Any communication step size works
-  (the plant sub-steps to at most 1 ms).
-- The Estimator and the FuzzyController have direct feedthrough (declared exactly in
-  `ModelStructure`); the plant and the trajectory have none.
+_NATIVE_SELF_CONTAINED = """## 3. Hosts that are not Python programs (OMSimulator, fmuCheck, Simulink, Dymola, the libcosim or ecos command lines, your own C or C++ importer): nothing to set
 
-## 5. The whole closed loop as one FMU (`FlexibleRobotSystem.fmu`)
+A self-contained FMU starts its own Python at the first instantiation in a process that has
+none: no `LD_PRELOAD`, `PYTHONHOME` or `PYTHONPATH`, and no call beyond the FMI functions
+(free the instances, and exit). Each calling thread keeps one Python thread state, so no
+call pays for creating one. Several of these FMUs, of either FMI version, share the first
+one's interpreter in one process.
 
-For a tool that imports one FMU but no SSP (Simulink's FMU block, the paper's own tool):
-fmu-manipulation-toolbox's `fmucontainer` packs the four FMI 2.0 FMUs, wired as the SSD
-wires them, into one FMI 2.0 co-simulation FMU (sequential mode, in the order
-trajectory → plant → estimator → controller). Import it as any co-simulation FMU, with the
-Python of section 1 (and, outside Python, the environment of section 3); its step is 1 ms.
+The project's test suite runs them so with a small C importer (`tests/hosts/fmi_host.c`),
+under `env -i` and with every Python of the machine hidden (a private mount namespace):
+each FMU alone equals fmpy on the lean FMU to 1e-12, and the four FMUs in a closed loop
+wired as the SSD wires them (Jacobi, 1 ms) are bit-identical to the project's own master.
 
-- Parameters: every parameter of the four FMUs, named `instance.parameter` as in
-  `scenarios/*.ssv` (`estimator.mode`, `controller.fls`, `controller.lqg`, `controller.law`,
-  `controller.Ks`, `controller.Kn`, `plant.seed`, ...). Their start values are the baseline's
-  (the SSD's default bindings): to run another scenario, set that scenario's values.
-- Outputs: {", ".join(f"`{name}`" for _, name in OUTPUTS)}.
+Troubleshooting: a self-contained FMU that cannot start returns NULL from its instantiation
+and logs one message (status Error, category `logError`) that begins `<Model>
+(self-contained):`:
 
-It computes what the project's master computes in Gauss-Seidel mode exactly (bit for bit)
-when no FMU has both memory and direct feedthrough (`baseline`: the estimator passes the
-measurements through and the PD law is memoryless). Otherwise it differs: the container
-reads an FMU's outputs right after stepping it, with the inputs it had before the step, so
-the filter's estimate pairs its new prior with the previous measurement and the PID's torque
-its new integral with the previous error (a one-step lag, as in ecos); the tracking is of
-the same quality (RMS tracking error within 25 % over 2 s, tested) but the numbers are not
-those of `cosim run`.
+| what the message says | what is wrong |
+|---|---|
+| `cannot load the bundled Python library: ...` | `resources/python/lib/libpython3.*.so.1.0` is missing or cannot be loaded (an older glibc than the FMU needs, see section 1, or another CPU architecture) |
+| `cannot start the bundled Python (home ...): ...` | the bundled standard library is missing or damaged (`resources/python/lib/python3.*`) |
+| `cannot import its model ...: ModuleNotFoundError: No module named 'numpy'` | a package is missing from `resources/python/site-packages` (or, in a Python host of another version, from the host) |
+| `cannot find the folder it was unpacked to` | the binary was loaded from outside an unpacked FMU (`binaries/x86_64-linux/` or `binaries/linux64/` under the FMU's folder) |
 """

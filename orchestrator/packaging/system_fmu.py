@@ -27,6 +27,7 @@ import shutil
 import subprocess
 import sys
 import tempfile
+import zipfile
 
 from ..master.algorithm import Wiring
 from ..master.fmu_slave import FmuSlave
@@ -70,8 +71,20 @@ def container_description(package: Path, folder: Path) -> Path:
     return description
 
 
-def build_system_fmu(package: Path, destination: Path) -> Path:
+def build_system_fmu(package: Path, destination: Path, self_contained: bool = False) -> Path:
     """Build ``destination/FlexibleRobotSystem.fmu`` from the FMI 2.0 SSP ``package``.
+
+    Parameters
+    ----------
+    package : Path
+        The SSP package (lean or self-contained FMUs).
+    destination : Path
+        The folder of the system FMU.
+    self_contained : bool
+        Embed self-contained FMUs without runtimes of their own and carry one runtime, for
+        all their requirements, in the container's ``resources/python`` (each embedded FMU
+        finds it there): the system FMU then needs no Python either, at the size of one
+        runtime.
 
     Raises
     ------
@@ -81,6 +94,8 @@ def build_system_fmu(package: Path, destination: Path) -> Path:
     with tempfile.TemporaryDirectory(prefix="system_fmu_") as staging_name:
         staging = Path(staging_name)
         description = container_description(package, staging)
+        if self_contained:
+            requirements = _embed_self_contained(staging)
         tool = Path(sys.executable).parent / "fmucontainer"
         result = subprocess.run([str(tool), "-container", f"{description.name}:0.001",
                                  "-sequential", "-auto-parameter", "-no-auto-output",
@@ -90,4 +105,40 @@ def build_system_fmu(package: Path, destination: Path) -> Path:
         if result.returncode != 0 or not built.is_file():
             raise RuntimeError(f"fmucontainer failed:\n{result.stdout}\n{result.stderr}")
         destination.mkdir(parents=True, exist_ok=True)
+        if self_contained:
+            return _with_one_runtime(built, requirements, destination / built.name)
         return Path(shutil.copy2(built, destination / built.name))
+
+
+def _embed_self_contained(staging: Path) -> list[str]:
+    """Replace each ``staging/<component>.fmu`` by its self-contained twin without a runtime;
+    return the union of their requirements."""
+    from .self_contained.build import embedded_twin, requirements_of
+    from .self_contained.runtime import PythonRuntime
+    runtime = PythonRuntime.of_this_interpreter()
+    requirements = set()
+    for fmu in sorted(staging.glob("*.fmu")):
+        requirements.update(requirements_of(fmu))
+        twin = embedded_twin(fmu, staging / "embedded", runtime)
+        shutil.move(twin, fmu)
+    return sorted(requirements)
+
+
+def _with_one_runtime(container: Path, requirements, target: Path) -> Path:
+    """``container`` with one runtime for ``requirements`` in its ``resources/python`` and
+    ``needsExecutionTool="false"``, written to ``target``."""
+    from lxml import etree
+
+    from .self_contained.build import runtime_archive
+    from .self_contained.runtime import PythonRuntime
+    runtime_archive(PythonRuntime.of_this_interpreter(), requirements, target)
+    with zipfile.ZipFile(container) as source, zipfile.ZipFile(target, "a",
+                                                                zipfile.ZIP_DEFLATED) as out:
+        for item in source.infolist():
+            data = source.read(item)
+            if item.filename == "modelDescription.xml":
+                description = etree.fromstring(data)
+                description.find("CoSimulation").set("needsExecutionTool", "false")
+                data = etree.tostring(description, xml_declaration=True, encoding="UTF-8")
+            out.writestr(item, data)
+    return target

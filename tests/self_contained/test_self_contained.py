@@ -227,3 +227,31 @@ def test_our_master_through_the_self_contained_package_writes_the_lean_ones_byte
         run_scenario(package, "fls-lqg-flaekf", folder, stop_time=1.0, progress=False)
     assert (tmp_path / "lean" / "fls-lqg-flaekf" / "results.csv").read_bytes() \
         == (tmp_path / "sc" / "fls-lqg-flaekf" / "results.csv").read_bytes()
+
+
+def test_the_export_of_a_self_contained_build_needs_nothing_and_its_system_fmu_one_runtime(
+        self_contained_dir, hosts, tmp_path):
+    """The system FMU embeds the four FMUs without runtimes and carries one for all; in the
+    C host with nothing set it equals the same FMU in fmpy."""
+    from flexible_robot_cosim.orchestrator.packaging.export import export
+    destination = tmp_path / "export"
+    export(self_contained_dir, destination)
+    readme = (destination / "README.md").read_text(encoding="utf-8")
+    assert "nothing to set" in readme and "LD_PRELOAD=" not in readme
+    assert "cannot load the bundled Python library" in readme
+    system = destination / "FlexibleRobotSystem.fmu"
+    assert system.stat().st_size < 100e6, system.stat().st_size
+    with zipfile.ZipFile(system) as archive:
+        names = archive.namelist()
+    assert "resources/python/lib/python3.11/encodings/__init__.py" in names
+    embedded = {n.split("/")[1] for n in names if re.match(r"resources/\d+/binaries/", n)}
+    assert len(embedded) == 4
+    assert not any(re.match(r"resources/\d+/resources/python/", n) for n in names)
+    assert fmpy.read_model_description(str(system)).coSimulation.needsExecutionTool is False
+    config, outputs = single_config(system, tmp_path, {}, {}, 500)
+    result = run_host(hosts[2], config, environment={})
+    assert result.returncode == 0, result.stderr[-3000:]
+    in_fmpy = fmpy.simulate_fmu(str(system), stop_time=0.5, step_size=1e-3, output_interval=1e-3)
+    np.testing.assert_allclose(_table(result.stdout)[:, 1:],
+                               np.column_stack([in_fmpy[name] for name in outputs]),
+                               rtol=1e-12, atol=1e-14)

@@ -162,6 +162,7 @@ class SlaveLogic:
         self._value_references: dict[str, int] = {}
         self._output_index: dict[int, int] = {}  # value reference -> position in the outputs
         self._input_attributes: dict[int, tuple[str, bool]] = {}  # vr -> (name, feedthrough)
+        self._real_attributes: dict[int, str] = {}  # vr -> name of every other Float variable
         self._core = None
         self._core_key = None  # the fixed parameters the core was built with
         #: The communication point the outputs belong to [s].
@@ -298,6 +299,8 @@ class SlaveLogic:
         vr = self.declare_variable(variable, description)
         self._variables[vr] = variable
         self._value_references[variable.name] = vr
+        if variable.kind is float and variable.causality not in ("output", "derivative"):
+            self._real_attributes[vr] = variable.name
         return vr
 
     def _note_unit(self, name, unit):
@@ -349,11 +352,26 @@ class SlaveLogic:
             index, values = self._output_index, self._output_values
             try:
                 return [values[index[vr]] for vr in vrs]
-            except KeyError:  # not only outputs
-                return self._get(vrs, float)
+            except KeyError:  # not only outputs: a host reading every variable (ecos does)
+                return self._get_floats(vrs)
         except Exception:  # never let an exception reach pythonfmu (see the module doc)
             self.log_error(f"internal error reading Real values:\n{traceback.format_exc()}")
             return [math.nan] * len(vrs)
+
+    def _get_floats(self, vrs) -> list:
+        """Float values of outputs, parameters and inputs in one pass; anything else (an
+        unknown reference, a derivative, another type) by :meth:`_get`."""
+        index, values, attributes = self._output_index, self._output_values, self._real_attributes
+        found = []
+        for vr in vrs:
+            position = index.get(vr)
+            if position is not None:
+                found.append(values[position])
+            elif vr in attributes:
+                found.append(float(getattr(self, attributes[vr])))
+            else:
+                return self._get(vrs, float)
+        return found
 
     def _get_safely(self, vrs, kind) -> list:
         try:

@@ -4,9 +4,12 @@ and the Python it needs under ``resources/python/`` (see the package's documenta
 from __future__ import annotations
 
 import html
+import importlib.metadata
+import importlib.util
 import json
 from pathlib import Path
 from platform import python_version
+import py_compile
 import re
 import shutil
 import subprocess
@@ -92,6 +95,8 @@ def runtime_archive(runtime: PythonRuntime, requirements, destination: Path) -> 
                         glibc |= glibc_versions(file.read_bytes())
             archive.writestr(RUNTIME_RECORD, json.dumps({
                 "python": python_version(), "requirements": list(requirements),
+                "packages": {name: importlib.metadata.version(name)
+                             for name in sorted(_names(requirements))},
                 "glibc": max(glibc),
                 "cpu_baseline": _cpu_baseline() if "numpy" in _names(requirements) else "x86-64"}))
     return destination
@@ -131,10 +136,16 @@ library, the interpreter's start (its standard library), or a module of the mode
 """
 
 
+def carried_packages(record: dict) -> str:
+    """``numpy 2.4.6, scipy 1.17.0``: what a runtime carries besides the standard library."""
+    return ", ".join(f"{name} {version}" for name, version in record["packages"].items()) \
+        or "no other package"
+
+
 def _documented(page: bytes, record: dict, identifier: str, platform: str, glibc) -> bytes:
     """The FMU's documentation page with what its self-contained build needs of the target."""
     text = _TARGET.format(python=record["python"], version=record["python"].rsplit(".", 1)[0],
-                          packages=", ".join(record["requirements"]) or "no other package",
+                          packages=carried_packages(record),
                           platform=platform, identifier=identifier,
                           original=original_binary(identifier), glibc="%d.%d" % glibc,
                           cpu=record["cpu_baseline"])
@@ -148,7 +159,7 @@ def requirements_of(fmu: Path) -> tuple[str, ...]:
 
 
 def make_self_contained(fmu: Path, destination: Path, runtime: PythonRuntime,
-                        runtime_zip: Path) -> Path:
+                        runtime_zip: Path | None) -> Path:
     """Write the self-contained twin of the built ``fmu`` to ``destination/<name>.fmu``.
 
     Parameters
@@ -159,8 +170,10 @@ def make_self_contained(fmu: Path, destination: Path, runtime: PythonRuntime,
         Its folder (created if missing); not ``fmu``'s.
     runtime : PythonRuntime
         The interpreter the FMU carries.
-    runtime_zip : Path
-        The :func:`runtime_archive` of that interpreter for the FMU's requirements.
+    runtime_zip : Path or None
+        The :func:`runtime_archive` of that interpreter for the FMU's requirements; None for
+        an FMU that will be embedded in a container carrying one runtime for all
+        (:func:`embedded_twin`).
 
     Returns
     -------
@@ -171,9 +184,13 @@ def make_self_contained(fmu: Path, destination: Path, runtime: PythonRuntime,
     target = destination / fmu.name
     if target.resolve() == fmu.resolve():
         raise ValueError(f"{fmu}: a self-contained FMU is written beside the lean one, not over it")
-    shutil.copyfile(runtime_zip, target)
-    with zipfile.ZipFile(runtime_zip) as runtime_only:
-        record = json.loads(runtime_only.read(RUNTIME_RECORD))
+    record = None
+    if runtime_zip is None:
+        zipfile.ZipFile(target, "w").close()
+    else:
+        shutil.copyfile(runtime_zip, target)
+        with zipfile.ZipFile(runtime_zip) as runtime_only:
+            record = json.loads(runtime_only.read(RUNTIME_RECORD))
     with zipfile.ZipFile(fmu) as lean:
         description = etree.fromstring(lean.read("modelDescription.xml"))
         version = int(description.get("fmiVersion")[0])
@@ -185,7 +202,7 @@ def make_self_contained(fmu: Path, destination: Path, runtime: PythonRuntime,
                 name = item.filename
                 if name.startswith(f"binaries/{WINDOWS[version]}/"):
                     continue  # the Windows binary would need the importer's Python
-                if name == "documentation/index.html":
+                if name == "documentation/index.html" and record is not None:
                     continue  # written below, with what the target needs
                 data = lean.read(item)
                 if name == "modelDescription.xml":
@@ -194,15 +211,50 @@ def make_self_contained(fmu: Path, destination: Path, runtime: PythonRuntime,
                 if name.startswith(f"binaries/{platform}/") and binary.stem in identifiers:
                     name = f"binaries/{platform}/{original_binary(binary.stem)}"
                 archive.writestr(name, data)
-            glibc = {tuple(record["glibc"])}
+                if name.startswith("resources/") and name.endswith(".py"):
+                    archive.writestr(importlib.util.cache_from_source(name),
+                                     _bytecode(data, Path(scratch) / "module.py"))
+            glibc = {tuple(record["glibc"])} if record else set()
             for identifier in identifiers:
                 layer = compile_native_layer(version, identifier, runtime, Path(scratch))
                 archive.write(layer, f"binaries/{platform}/{identifier}.so")
                 glibc |= glibc_versions(layer.read_bytes())
                 glibc |= glibc_versions(lean.read(f"binaries/{platform}/{identifier}.so"))
-            page = _documented(lean.read("documentation/index.html"), record, identifiers[0],
-                               platform, max(glibc))
-            archive.writestr("documentation/index.html", page)
+            if record is not None:
+                page = _documented(lean.read("documentation/index.html"), record,
+                                   identifiers[0], platform, max(glibc))
+                archive.writestr("documentation/index.html", page)
+    return target
+
+
+def _bytecode(source: bytes, scratch: Path) -> bytes:
+    """The ``.pyc`` of a module's ``source``, valid however its file's time is unpacked (the
+    bundled runtime's too: :mod:`.runtime`)."""
+    scratch.write_bytes(source)
+    compiled = py_compile.compile(str(scratch), cfile=str(scratch.with_suffix(".pyc")),
+                                  doraise=True,
+                                  invalidation_mode=py_compile.PycInvalidationMode.UNCHECKED_HASH)
+    return Path(compiled).read_bytes()
+
+
+def is_self_contained(fmu: Path) -> bool:
+    """Whether ``fmu`` is a self-contained FMU (with or without its own runtime)."""
+    with zipfile.ZipFile(fmu) as archive:
+        return any(name.startswith("binaries/") and name.endswith("_pythonfmu.so")
+                   for name in archive.namelist())
+
+
+def embedded_twin(fmu: Path, destination: Path, runtime: PythonRuntime) -> Path:
+    """A self-contained FMU without a runtime of its own, of a lean or self-contained ``fmu``:
+    embedded in a container's ``resources/``, it uses the container's ``resources/python``."""
+    if not is_self_contained(fmu):
+        return make_self_contained(fmu, destination, runtime, None)
+    destination.mkdir(parents=True, exist_ok=True)
+    target = destination / fmu.name
+    with zipfile.ZipFile(fmu) as source, zipfile.ZipFile(target, "w", zipfile.ZIP_DEFLATED) as out:
+        for item in source.infolist():
+            if not item.filename.startswith("resources/python/"):
+                out.writestr(item, source.read(item))
     return target
 
 

@@ -31,6 +31,10 @@
  * (INSTANTIATED).  The interpreter this layer starts is never finalized: a host needs to
  * call nothing but the FMI functions, and a process exits with it running.
  *
+ * The runtime is ROOT/resources/python, or, for an FMU unpacked inside another FMU's
+ * resources/ folder (fmucontainer's resources/NN/) that carries none, that folder's python/:
+ * the container's one runtime then serves all its FMUs.
+ *
  * Compiled by orchestrator/packaging/self_contained/build.py with FMI_VERSION, PLATFORM,
  * ORIGINAL_BINARY, PYTHON_LIBRARY and PYTHON_VERSION defined.
  */
@@ -41,6 +45,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <unistd.h>
 #include <wchar.h>
 
 #define PY_SSIZE_T_CLEAN
@@ -75,6 +80,7 @@ static struct {
 } py;
 
 static char root[PATH_MAX];       /* the FMU's folder, above binaries/PLATFORM/ */
+static char home[2 * PATH_MAX];   /* its runtime: ROOT/resources/python or ROOT/../python */
 static char failure[3 * PATH_MAX]; /* why the FMU cannot start; empty while it can */
 static int ready;
 static pthread_once_t once = PTHREAD_ONCE_INIT;
@@ -96,6 +102,32 @@ static int find_root(void)
         *slash = '\0';
     }
     return 1;
+}
+
+/* The runtime's folder (see the top); 0 where neither candidate holds the library. */
+static int find_runtime(void)
+{
+    char library[3 * PATH_MAX];
+    snprintf(home, sizeof home, "%s/resources/python", root);
+    snprintf(library, sizeof library, "%s/lib/%s", home, PYTHON_LIBRARY);
+    if (access(library, R_OK) == 0) return 1;
+    char outer[PATH_MAX];
+    snprintf(outer, sizeof outer, "%s", root);
+    char *slash = strrchr(outer, '/');
+    if (slash != NULL) {
+        *slash = '\0';
+        if (strcmp(strrchr(outer, '/') ? strrchr(outer, '/') + 1 : outer, "resources") == 0) {
+            char shared[2 * PATH_MAX];
+            snprintf(shared, sizeof shared, "%s/python", outer);
+            snprintf(library, sizeof library, "%s/lib/%s", shared, PYTHON_LIBRARY);
+            if (access(library, R_OK) == 0) {
+                snprintf(home, sizeof home, "%s", shared);
+                return 1;
+            }
+        }
+    }
+    snprintf(home, sizeof home, "%s/resources/python", root);
+    return 0;
 }
 
 static int look_up(void *python)
@@ -127,10 +159,10 @@ static int look_up(void *python)
     return 1;
 }
 
-static int append_path(PyConfig *config, const char *home, const char *part)
+static int append_path(PyConfig *config, const char *base, const char *part)
 {
     char path[2 * PATH_MAX];
-    snprintf(path, sizeof path, "%s/%s", home, part);
+    snprintf(path, sizeof path, "%s/%s", base, part);
     wchar_t *wide = py.DecodeLocale(path, NULL);
     if (wide == NULL) return 0;
     PyStatus status = py.WideStringList_Append(&config->module_search_paths, wide);
@@ -141,8 +173,6 @@ static int append_path(PyConfig *config, const char *home, const char *part)
 /* Start the bundled interpreter, isolated: home and path inside the FMU only. */
 static int start_bundled(void)
 {
-    char home[2 * PATH_MAX];
-    snprintf(home, sizeof home, "%s/resources/python", root);
     PyConfig config;
     py.Config_InitIsolatedConfig(&config);
     config.module_search_paths_set = 1;
@@ -175,9 +205,9 @@ static void offer_bundled_packages(void)
     snprintf(code, sizeof code,
              "import sys\n"
              "if sys.version_info[:2] == tuple(map(int, '" PYTHON_VERSION "'.split('.'))) "
-             "and r'''%s/resources/python/site-packages''' not in sys.path:\n"
-             "    sys.path.append(r'''%s/resources/python/site-packages''')\n",
-             root, root);
+             "and r'''%s/site-packages''' not in sys.path:\n"
+             "    sys.path.append(r'''%s/site-packages''')\n",
+             home, home);
     PyGILState_STATE state = py.GILState_Ensure();
     py.Run_SimpleString(code);
     py.GILState_Release(state);
@@ -190,9 +220,10 @@ static void start(void)
         return;
     }
     void *python = RTLD_DEFAULT;
+    int found = find_runtime();
     if (dlsym(RTLD_DEFAULT, "Py_IsInitialized") == NULL) { /* no interpreter in this process */
-        char library[2 * PATH_MAX];
-        snprintf(library, sizeof library, "%s/resources/python/lib/%s", root, PYTHON_LIBRARY);
+        char library[3 * PATH_MAX];
+        snprintf(library, sizeof library, "%s/lib/%s", home, PYTHON_LIBRARY);
         python = dlopen(library, RTLD_NOW | RTLD_GLOBAL);
         if (python == NULL) {
             FAIL("cannot load the bundled Python library: %s", dlerror());
@@ -202,7 +233,7 @@ static void start(void)
     if (!look_up(python)) return;
     if (!py.IsInitialized()) {
         if (!start_bundled()) return;
-    } else {
+    } else if (found) {
         offer_bundled_packages();
     }
     char binary[2 * PATH_MAX];

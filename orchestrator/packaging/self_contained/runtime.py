@@ -10,8 +10,10 @@ Laid out under the FMU's ``resources/python/`` as the native layer expects it::
 Left out: what the FMUs never import (the standard library's tests, IDLE, tkinter, the
 installers, ``site-packages``; each package's tests, C headers, Cython and Fortran sources,
 type stubs) and, of scipy, every subpackage but those the FMUs use
-(:data:`SUBPACKAGES`).  Everything is compiled to bytecode here, so the FMU never writes
-into the folder it was unpacked to.
+(:data:`SUBPACKAGES`).  Everything is compiled to bytecode here, checked by nothing but its
+presence (an unpacked zip gives its files other times than those a timestamped ``.pyc``
+records: Python would parse every module again at every start, about 6 s), and the FMU
+never writes into the folder it was unpacked to.
 """
 
 from __future__ import annotations
@@ -20,6 +22,7 @@ import compileall
 from dataclasses import dataclass
 import importlib.metadata
 from pathlib import Path
+import py_compile
 import re
 import shutil
 import sys
@@ -89,7 +92,8 @@ class PythonRuntime:
         site.mkdir()
         for requirement in requirements:
             _copy_distribution(_distribution_name(requirement), site)
-        compileall.compile_dir(destination, quiet=2, workers=1)
+        compileall.compile_dir(destination, quiet=2, workers=1,
+                               invalidation_mode=py_compile.PycInvalidationMode.UNCHECKED_HASH)
         return destination
 
 
