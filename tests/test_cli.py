@@ -47,6 +47,32 @@ def test_simulate_writes_results_and_prints_the_final_state(built_fmus, tmp_path
     assert table["theta1"][-1] - table["theta1"][0] == pytest.approx(0.02, rel=0.05)
 
 
+def test_after_simulate_in_a_process_fmpy_still_logs_for_the_next_fmu(built_fmus, tmp_path):
+    """``cosim simulate`` gives fmpy a logger of its own for one run; fmpy keeps it in one
+    global of the process, which the next FMU instantiated with fmpy's defaults logs
+    through. In a child process (a crash must not end the suite): a run of ``cosim
+    simulate``, then an FMU whose initialisation logs (a refused parameter) in plain fmpy:
+    fmpy prints the message, and nothing calls freed memory."""
+    build_dir = built_fmus["FlexibleRobot"].parent.parent
+    script = f"""
+import gc
+import fmpy
+from flexible_robot_cosim.orchestrator.cli import main
+assert main(["simulate", "FlexibleRobot", "--stop-time", "0.01", "--build-dir", {str(build_dir)!r},
+             "--out", {str(tmp_path / "run.csv")!r}]) == 0
+gc.collect()
+try:
+    fmpy.simulate_fmu({str(built_fmus["FlexibleRobot"])!r}, stop_time=0.01, step_size=1e-3,
+                      debug_logging=True, start_values={{"L1": -1.0}})
+except Exception as error:
+    print("refused:", type(error).__name__)
+"""
+    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                          timeout=120)
+    assert done.returncode == 0, (done.returncode, done.stdout[-2000:], done.stderr[-2000:])
+    assert "invalid parameter L1" in done.stdout and "refused:" in done.stdout, done.stdout
+
+
 def test_simulate_reports_the_fmus_own_error_messages(built_fmus, capsys):
     build_dir = built_fmus["FlexibleRobot"].parent.parent
     code = main(["simulate", "FlexibleRobot", "--stop-time", "0.1", "--build-dir", str(build_dir),

@@ -2,17 +2,38 @@
 
 from __future__ import annotations
 
+from ctypes import byref
 from pathlib import Path
 import time
 
 import fmpy
 from fmpy.fmi1 import FMICallException
+from fmpy.fmi2 import fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, printLogMessage
 from fmpy.util import write_csv
 
 from ..errors import StandaloneRunError
 
 #: FMI status codes from fmi2Warning up, which the FMU's logger messages are kept for.
 _WARNING = 1
+
+#: fmpy's own logger (it prints), as a C callback that lives as long as the process.
+_FMPY_LOGGER = fmi2CallbackLoggerTYPE(printLogMessage)
+
+
+def _give_fmpy_its_logger_back() -> None:
+    """Point fmpy's FMI 2.0 logging proxy at fmpy's own logger again.
+
+    ``fmpy.simulate_fmu(..., logger=...)`` hands the logger to a native proxy that formats
+    the messages, and the proxy keeps it in one global of the process
+    (``fmpy/logging``'s ``addLoggerProxy``), which every later FMI 2.0 FMU instantiated with
+    fmpy's default callbacks logs through. That logger dies with the run; the next FMU's
+    first message would then call freed memory (a segfault, measured: ``cosim simulate``
+    in-process, then ``FlexibleRobotSystem.fmu`` in fmpy).
+    """
+    from fmpy.logging import addLoggerProxy
+    callbacks = fmi2CallbackFunctions()
+    callbacks.logger = _FMPY_LOGGER
+    addLoggerProxy(byref(callbacks))
 
 
 def parse_assignments(assignments) -> dict[str, float | int | bool]:
@@ -89,6 +110,8 @@ def simulate_alone(fmu: Path, stop_time: float, step_size: float, start_values: 
                                    debug_logging=True, logger=keep_message)
     except FMICallException as error:
         raise StandaloneRunError(f"{fmu.name}: {error}" + _as_lines(messages)) from None
+    finally:
+        _give_fmpy_its_logger_back()
     wall_time = time.perf_counter() - started
     if result["time"][-1] < stop_time - 0.5 * step_size:  # fmpy stops quietly on fmi2Discard
         raise StandaloneRunError(f"{fmu.name}: the step from t = {result['time'][-1]:g} s was "
