@@ -48,6 +48,7 @@ bench: build
 	$(BIN)/python benchmarks/run_all.py
 	$(BIN)/python benchmarks/master_floor.py
 	$(BIN)/python benchmarks/soak.py
+	$(BIN)/python benchmarks/native_hosts.py
 
 clean:
 	rm -rf build results sweep study .pytest_cache

@@ -150,8 +150,10 @@ simulation.init(0.0, "default")
 simulation.step_until(42.0)
 ```
 
-The SSD binds, per component, a parameter set named `default` (the baseline switches). For
-another scenario, set its parameters (`scenarios/<id>.ssv`) as start values before
+The SSD binds, per component, a parameter set named `default` (the baseline switches); the
+ecos command line applies it only when named (`ecos simulate --path FlexibleRobot.ssp
+--stepSize 0.001 --stopTime 42 --parameterSet default`), and without it every FMU keeps its
+start values. For another scenario, set its parameters (`scenarios/<id>.ssv`) as start values before
 initialisation: with libcosim `execution.integer_initial_value(...)` and friends, with ecos
 `simulation.set_integer("estimator::mode", 2)` etc. before `simulation.init(0.0)`.
 
@@ -310,6 +312,20 @@ The project's test suite runs them so with a small C importer (`tests/hosts/fmi_
 under `env -i` and with every Python of the machine hidden (a private mount namespace):
 each FMU alone equals fmpy on the lean FMU to 1e-12, and the four FMUs in a closed loop
 wired as the SSD wires them (Jacobi, 1 ms) are bit-identical to the project's own master.
+
+The `ecos` command line (in the ecospy wheel) runs the SSP packages so, with nothing set:
+`ecos simulate --path FlexibleRobot.ssp --stepSize 0.001 --stopTime 42 --parameterSet default`
+(section 2). Given a `.ssp` file, it unpacks it into the temporary folder and leaves it there
+at every run (the whole package, FMUs and all: ecos's behaviour, whatever the FMUs); give it
+the package unpacked (`unzip FlexibleRobot.ssp -d FlexibleRobot`, then `--path
+FlexibleRobot`) and it leaves nothing. `--noCsv` halves its stepping time: its CSV reads and
+writes every variable of every FMU at every step.
+
+These FMUs find a host's Python by `dlsym(RTLD_DEFAULT, "Py_IsInitialized")`. A host that
+loads its Python privately (`dlopen` with `RTLD_LOCAL`, where its own extension modules
+cannot find it either) looks to them like one without: they start their own interpreter
+beside it, and the two share nothing. No host the project tests does that (fmpy,
+libcosimpy, ecospy, the ecos program, the C importer), and that case is untested.
 
 Troubleshooting: a self-contained FMU that cannot start returns NULL from its instantiation
 and logs one message (status Error, category `logError`) that begins `<Model>

@@ -15,7 +15,9 @@
  *   connect <to-fmu> <input-index> <from-fmu> <output-index>
  *   run <t0> <h> <steps>
  *
- * It prints one line per communication point: k, then every FMU's outputs (%.17g).  After
+ * It prints one line per communication point: k, then every FMU's outputs (%.17g), and last,
+ * on stderr, "host times: start-up S s, stepping S s": from before the first dlopen to the
+ * first step, and the steps with their recording (CLOCK_MONOTONIC).  After
  * freeing every instance it calls each binary's finalizePythonInterpreter() in reverse load
  * order (pythonfmu's exit-time defect), where the binary has one.  Exit codes: 0 done, 1 a failed call, 2 bad usage.
  */
@@ -24,6 +26,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <time.h>
 
 #ifndef FMI_VERSION
 #define FMI_VERSION 2
@@ -141,7 +144,14 @@ static void check(fmi2Status status, const char *call, const Fmu *f) {
     if (status > 1) { fprintf(stderr, "%s of %s returned %d\n", call, f->instance, status); exit(1); }
 }
 
+static double seconds(void) {
+    struct timespec now;
+    clock_gettime(CLOCK_MONOTONIC, &now);
+    return now.tv_sec + 1e-9 * now.tv_nsec;
+}
+
 int main(int argc, char **argv) {
+    double started = seconds();
     if (argc != 2) { fprintf(stderr, "usage: %s CONFIG\n", argv[0]); return 2; }
     FILE *config = fopen(argv[1], "r");
     if (!config) { perror(argv[1]); return 2; }
@@ -247,6 +257,7 @@ int main(int argc, char **argv) {
         }
     }
     for (int i = 0; i < n_fmus; i++) check(fmus[i].exit_(fmus[i].component), "ExitInitializationMode", &fmus[i]);
+    double stepping = seconds();
     for (long k = 0; k <= steps; k++) {
         double t = t0 + k * h;
         printf("%ld", k);
@@ -266,11 +277,14 @@ int main(int argc, char **argv) {
         for (int i = 0; i < n_fmus; i++) check(DO_STEP(&fmus[i], t, h), "DoStep", &fmus[i]);
     }
     fflush(stdout);
+    double stepped = seconds();
     for (int i = 0; i < n_fmus; i++) { fmus[i].terminate(fmus[i].component); fmus[i].free_instance(fmus[i].component); }
     /* pythonfmu's binaries export it; another FMU (a container of them) need not */
     for (int i = n_fmus - 1; i >= 0; i--) {
         Finalize finalize = (Finalize)dlsym(fmus[i].library, "finalizePythonInterpreter");
         if (finalize) finalize();
     }
+    fprintf(stderr, "host times: start-up %.6f s, stepping %.6f s\n", stepping - started,
+            stepped - stepping);
     return 0;
 }

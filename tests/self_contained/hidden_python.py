@@ -45,8 +45,10 @@ def pythons(extra=()) -> tuple[list[Path], list[Path]]:
     return sorted(folders), sorted(f for f in files if not any(d in f.parents for d in folders))
 
 
-def run_without_python(command, extra=(), timeout=600) -> subprocess.CompletedProcess:
-    """``command`` (a list) under ``env -i`` with every Python of this machine hidden."""
+def run_without_python(command, extra=(), timeout=600, cwd=None,
+                       environment=None) -> subprocess.CompletedProcess:
+    """``command`` (a list) under ``env -i`` (plus ``environment``) with every Python of this
+    machine hidden, in ``cwd``."""
     folders, files = pythons(extra)
     interpreters = [sys.executable, getattr(sys, "_base_executable", sys.executable),
                     *map(str, (f for f in files if "bin/python" in str(f)))]
@@ -58,6 +60,8 @@ def run_without_python(command, extra=(), timeout=600) -> subprocess.CompletedPr
         lines.append(f"if [ \"$({shlex.quote(interpreter)} -c 'print(12345)' 2>/dev/null "
                      f"|| true)\" = 12345 ]; then echo 'still runs: {interpreter}'; "
                      f"exit {STILL_RUNS}; fi")
-    lines.append("exec env -i " + " ".join(shlex.quote(str(c)) for c in command))
+    variables = [f"{k}={v}" for k, v in (environment or {}).items()]
+    lines.append("exec env -i " + " ".join(shlex.quote(str(c)) for c in [*variables, *command]))
     return subprocess.run(["unshare", "-m", "--propagation", "private", "sh", "-c",
-                           "\n".join(lines)], capture_output=True, text=True, timeout=timeout)
+                           "\n".join(lines)], capture_output=True, text=True, timeout=timeout,
+                          cwd=cwd)

@@ -8,6 +8,7 @@ import json
 from pathlib import Path
 import platform
 import re
+import struct
 import subprocess
 import sys
 import zipfile
@@ -38,6 +39,16 @@ def hosts(tmp_path_factory):
     return {version: compile_host(folder, version) for version in (2, 3)}
 
 
+def _section_names(elf: bytes) -> set[str]:
+    """The section names of a 64-bit little-endian ELF file, read from its section headers."""
+    offset, = struct.unpack_from("<Q", elf, 0x28)
+    size, count, names_index = struct.unpack_from("<HHH", elf, 0x3A)
+    headers = [struct.unpack_from("<I20xQQ", elf, offset + i * size) for i in range(count)]
+    names_at, _ = headers[names_index][1:]
+    return {elf[names_at + name:elf.index(b"\0", names_at + name)].decode()
+            for name, _, _ in headers}
+
+
 def _table(stdout):
     return np.array([[float(v) for v in line.split(",")] for line in stdout.splitlines()])
 
@@ -61,6 +72,11 @@ def test_each_fmu_carries_its_python_and_needs_no_execution_tool(self_contained,
             package = requirement.split(">")[0]
             assert f"resources/python/site-packages/{package}/__init__.py" in names, model
         assert not any("/tests/" in n or n.endswith((".h", ".pyi")) for n in names), model
+        with zipfile.ZipFile(fmu) as archive:  # the interpreter's binaries, stripped of debug
+            for binary in [n for n in names if re.search(r"/libpython3[.0-9]*\.so|/_decimal\.", n)]:
+                sections = _section_names(archive.read(binary))
+                assert ".dynsym" in sections and not any(
+                    s.startswith(".debug") for s in sections), (model, binary, sections)
         assert fmu.stat().st_size < 100e6, (model, fmu.stat().st_size)
         with zipfile.ZipFile(fmu) as archive:
             page = archive.read("documentation/index.html").decode()

@@ -10,7 +10,9 @@ Laid out under the FMU's ``resources/python/`` as the native layer expects it::
 Left out: what the FMUs never import (the standard library's tests, IDLE, tkinter, the
 installers, ``site-packages``; each package's tests, C headers, Cython and Fortran sources,
 type stubs) and, of scipy, every subpackage but those the FMUs use
-(:data:`SUBPACKAGES`).  Everything is compiled to bytecode here, checked by nothing but its
+(:data:`SUBPACKAGES`); the interpreter's own binaries (libpython and ``lib-dynload/``) lose
+their debugging information (``strip --strip-debug``: 17 of libpython's 23 MB here, nothing
+the loader maps).  Everything is compiled to bytecode here, checked by nothing but its
 presence (an unpacked zip gives its files other times than those a timestamped ``.pyc``
 records: Python would parse every module again at every start, about 6 s), and the FMU
 never writes into the folder it was unpacked to.
@@ -25,6 +27,7 @@ from pathlib import Path
 import py_compile
 import re
 import shutil
+import subprocess
 import sys
 import sysconfig
 
@@ -88,6 +91,8 @@ class PythonRuntime:
         shutil.copy2(self.library, lib / self.library.name)
         shutil.copytree(self.stdlib, lib / f"python{self.version}", symlinks=False,
                         ignore=_left_out_of_stdlib(self.stdlib))
+        _strip_debugging_information([lib / self.library.name,
+                                      *(lib / f"python{self.version}" / "lib-dynload").glob("*.so")])
         site = destination / "site-packages"
         site.mkdir()
         for requirement in requirements:
@@ -95,6 +100,18 @@ class PythonRuntime:
         compileall.compile_dir(destination, quiet=2, workers=1,
                                invalidation_mode=py_compile.PycInvalidationMode.UNCHECKED_HASH)
         return destination
+
+
+def _strip_debugging_information(binaries) -> None:
+    """``strip --strip-debug`` each of ``binaries`` in place (binutils', beside gcc)."""
+    strip = shutil.which("strip")
+    if strip is None:
+        raise ValueError("a self-contained FMU's runtime is stripped of debugging information "
+                         "with binutils' strip, not found on PATH (Debian: apt-get install "
+                         "binutils, which gcc needs too)")
+    binaries = [str(b) for b in binaries]
+    if binaries:
+        subprocess.run([strip, "--strip-debug", *binaries], check=True, capture_output=True)
 
 
 def _left_out_of_stdlib(stdlib: Path):
