@@ -12,10 +12,12 @@ round in turn, ``--repeats`` rounds, medians reported, every run a fresh process
   by default (a CSV of every variable of every FMU each step) and with ``--noCsv``; stepping
   from its log (``simulated 42.000s in ...``).
 
-And the floors: the C host and the ecos program (``--noCsv``) on the self-contained
-do-nothing twins of the four FMUs (``null_fmus.py``: the same variables, pythonfmu's own
-getters and setters, a ``do_step`` that returns at once): what each host costs per step
-beyond the models' own work.
+And the floors, what each host costs per step beyond the models' own work: the C host and
+the ecos program (with and without its CSV) on do-nothing FMUs with the four models'
+variables (names, value references, types), of two kinds: in C (``native_null_fmu.c``, no
+Python at all: the host's own cost), and the self-contained pythonfmu twins of
+``null_fmus.py`` (pythonfmu's own getters and setters, a ``do_step`` that returns at once:
+the host's cost plus that of crossing into Python).
 
 Start-up: from starting the process (ecos; it unpacks the SSP and each FMU first) or from
 the first ``dlopen`` (C host) to the first step.  Target: stepping ≤ 1.5× the master's.
@@ -42,6 +44,7 @@ from __future__ import annotations
 
 import argparse
 from datetime import datetime
+import io
 import json
 import os
 from pathlib import Path
@@ -52,6 +55,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from xml.etree import ElementTree
 import zipfile
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -155,9 +159,10 @@ def _checked(name: str, result: dict) -> dict:
     return result
 
 
-def speed(lean: Path, self_contained: Path, hosts: dict, null: Path, stop_time: float,
+def speed(lean: Path, self_contained: Path, hosts: dict, null: dict, stop_time: float,
           repeats: int, folder: Path) -> dict:
-    """Part 1 and 2: ``{configuration: {"stepping": median s, "start_up": median s}}``."""
+    """Part 1 and 2: ``{configuration: {"stepping": median s, "start_up": median s}}``;
+    ``null`` is ``{kind: SSP package of do-nothing FMUs}``, each with a C host in ``hosts``."""
     configurations = {
         "master, lean": lambda: run_master(lean / "ssp" / SSP[2], stop_time),
         "master, self-contained": lambda: run_master(self_contained / "ssp" / SSP[2], stop_time),
@@ -167,11 +172,16 @@ def speed(lean: Path, self_contained: Path, hosts: dict, null: Path, stop_time: 
             self_contained / "ssp" / SSP[2], stop_time, folder / "ecos")),
         "ecos, --noCsv": lambda: _checked("ecos --noCsv", run_ecos(
             self_contained / "ssp" / SSP[2], stop_time, folder / "ecos", csv=False)),
-        "floor: C host, null FMUs": lambda: _checked("C host, null", run_c_host(
-            *hosts["null"], folder / "c")),
-        "floor: ecos --noCsv, null FMUs": lambda: _checked("ecos, null", run_ecos(
-            null, stop_time, folder / "ecos", csv=False)),
     }
+    for kind, package in null.items():
+        configurations |= {
+            f"floor: C host, {kind}": lambda kind=kind: _checked(kind, run_c_host(
+                *hosts[kind], folder / "c")),
+            f"floor: ecos --noCsv, {kind}": lambda package=package: _checked(kind, run_ecos(
+                package, stop_time, folder / "ecos", csv=False)),
+            f"floor: ecos with its CSV, {kind}": lambda package=package: _checked(kind, run_ecos(
+                package, stop_time, folder / "ecos")),
+        }
     runs = {name: [] for name in configurations}
     for round_ in range(repeats):
         for name, run in configurations.items():
@@ -251,6 +261,34 @@ def null_self_contained(package: Path, folder: Path) -> Path:
     return target
 
 
+def c_null_package(package: Path, folder: Path) -> Path:
+    """``package`` (FMI 2.0) with each FMU replaced by ``native_null_fmu.c`` built under its
+    model identifier, beside that FMU's own model description."""
+    import fmpy
+    headers = Path(fmpy.__file__).parent / "c-code"
+    target = folder / SSP[2]
+    folder.mkdir(parents=True, exist_ok=True)
+    with zipfile.ZipFile(package) as source, zipfile.ZipFile(target, "w") as archive:
+        for item in source.infolist():
+            data = source.read(item)
+            if item.filename.endswith(".fmu"):
+                with zipfile.ZipFile(io.BytesIO(data)) as fmu:
+                    description = fmu.read("modelDescription.xml")
+                identifier = ElementTree.fromstring(description).find(
+                    "CoSimulation").get("modelIdentifier")
+                binary = folder / f"{identifier}.so"
+                subprocess.run([shutil.which("gcc") or "cc", "-shared", "-fPIC", "-O2",
+                                f"-I{headers}", "-o", str(binary),
+                                str(Path(__file__).with_name("native_null_fmu.c"))], check=True)
+                made = io.BytesIO()
+                with zipfile.ZipFile(made, "w", zipfile.ZIP_DEFLATED) as fmu:
+                    fmu.writestr("modelDescription.xml", description)
+                    fmu.write(binary, f"binaries/linux64/{identifier}.so")
+                data = made.getvalue()
+            archive.writestr(item, data)
+    return target
+
+
 def _config(package: Path, stop_time: float, folder: Path) -> Path:
     """The C host's configuration of ``package``'s baseline loop."""
     folder.mkdir()
@@ -295,8 +333,13 @@ def main(argv=None) -> int:
                                                   folder / f"config{version}"))
             short_hosts[version] = (executable, _config(package, args.soak_time,
                                                         folder / f"short{version}"))
-        null = null_self_contained(args.build_dir / "ssp" / SSP[2], folder / "null")
-        hosts["null"] = (hosts[2][0], _config(null, args.stop_time, folder / "config_null"))
+        null = {"do-nothing FMUs in C": c_null_package(args.build_dir / "ssp" / SSP[2],
+                                                       folder / "c_null"),
+                "pythonfmu do-nothing twins": null_self_contained(
+                    args.build_dir / "ssp" / SSP[2], folder / "null")}
+        for kind, package in null.items():
+            hosts[kind] = (hosts[2][0], _config(package, args.stop_time,
+                                                folder / f"config {kind}"))
         results = {"speed": speed(args.build_dir, self_contained, hosts, null, args.stop_time,
                                   args.repeats, folder)}
         if args.soak:

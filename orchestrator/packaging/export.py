@@ -318,7 +318,7 @@ The `ecos` command line (in the ecospy wheel) runs the SSP packages so, with not
 (section 2). Given a `.ssp` file, it unpacks it into the temporary folder and leaves it there
 at every run (the whole package, FMUs and all: ecos's behaviour, whatever the FMUs); give it
 the package unpacked (`unzip FlexibleRobot.ssp -d FlexibleRobot`, then `--path
-FlexibleRobot`) and it leaves nothing. `--noCsv` halves its stepping time: its CSV reads and
+FlexibleRobot`) and it leaves nothing. `--noCsv` more than halves its stepping time: its CSV reads and
 writes every variable of every FMU at every step.
 
 These FMUs find a host's Python by `dlsym(RTLD_DEFAULT, "Py_IsInitialized")`. A host that
