@@ -154,23 +154,42 @@ else:
 ''',
     3: '''from pythonfmu3 import Fmi3Slave
 
-from {package}.shared.fmi_slave_support import fmi3 as _fmi
-from {package}.{subpackage} import {module} as _model
+{deferred_import}
 
-
-class {model}(_model.{model}, _fmi.Fmi3Adapter, Fmi3Slave):
+class {model}(*_BASES, Fmi3Slave):
     """{model} on pythonfmu3's FMI 3.0 Fmi3Slave."""
 ''',
     "me": '''from pythonfmu3.fmi3slave import Fmi3SlaveBase
 
-from {package}.shared.fmi_slave_support import fmi3 as _fmi
-from {package}.{subpackage} import {module} as _model
+{deferred_import}
 
-
-class {model}(_model.{model}, _fmi.Fmi3ModelExchangeAdapter, Fmi3SlaveBase):
+class {model}(*_BASES, Fmi3SlaveBase):
     """{model} on pythonfmu3's FMI 3.0 Model Exchange."""
 ''',
 }
+
+#: The FMI 3.0 entry modules import the model's code here and keep an ImportError for the
+#: instantiation: pythonfmu3 (0.3.4) goes on after an entry module it could not import and
+#: dereferences the missing module (a segfault of the importer, measured in fmpy with scipy
+#: missing), but turns an exception of the class's constructor into a logged fmi3Fatal
+#: message and a NULL instance.  With the imports in place the class is the same.
+_DEFERRED_IMPORT = '''try:
+    from {package}.shared.fmi_slave_support import fmi3 as _fmi
+    from {package}.{subpackage} import {module} as _model
+    _BASES = (_model.{model}, _fmi.{adapter})
+    MODEL_IMPORT_ERROR = None
+except ImportError as _error:
+    MODEL_IMPORT_ERROR = _error
+
+    class _Unimportable:
+        """Refuses to be instantiated, naming what its model could not import."""
+
+        def __init__(self, **_):
+            raise ImportError(f"{model} cannot import its model: "
+                              f"{{type(MODEL_IMPORT_ERROR).__name__}}: {{MODEL_IMPORT_ERROR}}")
+
+    _BASES = (_Unimportable,)
+'''
 
 _ENTRY_MODULE = '''"""The entry module of this FMI {version}.0 {model} build: the model class of the bundled package."""
 
@@ -188,10 +207,11 @@ globals().setdefault("_namespace_references", []).append(globals())
 
 
 def private_package_name(source: FmuSource, files: dict[str, Path], requirements: str,
-                         fmi_version: int = 2) -> str:
+                         fmi_version: int = 2, entry_template: str = "") -> str:
     """``_<package>_<hash>``: the FMU's package name, unique to its model, FMI version and
-    content."""
+    content (its entry module's template included)."""
     digest = hashlib.sha256(f"{source.model} FMI {fmi_version}".encode())
+    digest.update(entry_template.encode())
     for name in sorted(files):
         digest.update(f"\0{name}\0".encode())
         digest.update(files[name].read_bytes())
@@ -271,11 +291,14 @@ def build_fmu(source: FmuSource, destination: Path, root: Path | None = None,
     destination.mkdir(parents=True, exist_ok=True)
     files = source.bundled_files(root, fmi_version)
     requirements_text = "\n".join(source.requirements) + "\n"
-    package = private_package_name(source, files, requirements_text, fmi_version)
-    entry = package + ENTRY_SUFFIX
     template = _ENTRY_CLASS["me" if source.model_exchange else fmi_version]
-    entry_class = template.format(model=source.model, package=package,
-                                  subpackage=source.package, module=source.module)
+    package = private_package_name(source, files, requirements_text, fmi_version, template)
+    entry = package + ENTRY_SUFFIX
+    names = dict(model=source.model, package=package, subpackage=source.package,
+                 module=source.module)
+    adapter = "Fmi3ModelExchangeAdapter" if source.model_exchange else "Fmi3Adapter"
+    entry_class = template.format(**names, deferred_import=_DEFERRED_IMPORT.format(
+        **names, adapter=adapter))
     with tempfile.TemporaryDirectory(prefix=f"build_{source.model}_") as staging_name:
         staging = Path(staging_name)
         for name, module in files.items():

@@ -206,17 +206,50 @@ print("scipy" in sys.modules, end="")
 """
 
 
-def test_in_a_venv_with_fmpy_alone_each_fmu_equals_the_lean_one(self_contained, fmus_by_version,
-                                                                 tmp_path):
-    """fmpy installs numpy but not scipy: the controller takes scipy from its bundle."""
+@pytest.fixture(scope="module")
+def fmpy_alone(tmp_path_factory):
+    """The Python of a fresh venv holding fmpy and what it installs: numpy, but not scipy."""
     from importlib.metadata import version as installed
-    venv = tmp_path / "venv"
+    venv = tmp_path_factory.mktemp("fmpy_alone") / "venv"
     subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True)
     python = venv / "bin" / "python"
     subprocess.run([str(python), "-m", "pip", "install", "--quiet", f"fmpy=={installed('fmpy')}"],
                    check=True, env=clean_environment(), capture_output=True)
     lacks = subprocess.run([str(python), "-c", "import scipy"], capture_output=True)
     assert lacks.returncode != 0, "the venv has scipy"
+    return python
+
+
+_SIMULATE_ONE = """
+import sys
+import fmpy
+try:
+    fmpy.simulate_fmu(sys.argv[1], stop_time=0.01, step_size=1e-3, debug_logging=True)
+    print("instantiated")
+except Exception as error:
+    print("refused:", error)
+"""
+
+
+@VERSIONS
+def test_a_lean_fmu_whose_requirement_is_missing_logs_it_and_gives_no_instance_no_crash(
+        fmpy_alone, fmus_by_version, version):
+    """The lean FuzzyController where scipy is missing. pythonfmu3 went on after an entry
+    module it could not import and crashed the host (exit -11); the FMI 3.0 entry module now
+    imports the model itself and its class refuses to be made (fmu_build._DEFERRED_IMPORT):
+    a logged message, a NULL instance, fmpy's error."""
+    done = subprocess.run([str(fmpy_alone), "-c", _SIMULATE_ONE,
+                           str(fmus_by_version[version]["FuzzyController"])],
+                          env=clean_environment(), capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, (done.returncode, done.stdout[-2000:], done.stderr[-2000:])
+    assert "No module named 'scipy'" in done.stdout, done.stdout[-2000:]
+    assert "refused: Failed to instantiate" in done.stdout, done.stdout[-2000:]
+
+
+def test_in_a_venv_with_fmpy_alone_each_fmu_equals_the_lean_one(self_contained, fmus_by_version,
+                                                                 fmpy_alone, tmp_path):
+    """fmpy installs numpy but not scipy: the controller takes scipy from its bundle."""
+    python = fmpy_alone
     paths = {str(fmu): fmus_by_version[v][m] for v in (2, 3)
              for m, fmu in self_contained[v].items() if m != "FlexibleRobotME"}
     done = subprocess.run([str(python), "-c", _SIMULATE_EACH, json.dumps(list(paths)),

@@ -251,7 +251,9 @@ static void start(void)
 /* Import the FMU's entry module (resources/slavemodule.txt) before pythonfmu does: a module
  * it cannot import (a package missing from the host and the bundle, a damaged bundle) is
  * then a logged message and a NULL instance, where pythonfmu3's failed instantiation
- * crashes the process.  The module stays imported; pythonfmu finds it in sys.modules. */
+ * crashes the process.  An FMI 3.0 entry module imports its model itself and keeps the
+ * ImportError as MODEL_IMPORT_ERROR (fmu_build.py), which counts as a failed import here.
+ * The module stays imported; pythonfmu finds it in sys.modules. */
 static int entry_importable(char *message, size_t size)
 {
     char path[2 * PATH_MAX], module[256] = "";
@@ -271,7 +273,9 @@ static int entry_importable(char *message, size_t size)
              "    if added:\n"
              "        sys.path.insert(0, resources)\n"
              "    try:\n"
-             "        importlib.import_module(module)\n"
+             "        error = getattr(importlib.import_module(module), 'MODEL_IMPORT_ERROR', None)\n"
+             "        if error is not None:\n"
+             "            raise error\n"
              "    except BaseException as error:\n"
              "        return ''.join(traceback.format_exception_only(type(error), error)).strip()\n"
              "    finally:\n"
