@@ -204,8 +204,11 @@ def test_the_fmu_bundles_its_code_under_a_private_name_identical_to_the_source(c
             assert archive.read(f"resources/{package}/{name}") == module.read_bytes(), name
         entry = archive.read(f"resources/{package}{ENTRY_SUFFIX}.py").decode()
         assert f"from {package}.{source.package} import slave as _model\n" in entry
-        bases = {2: "_fmi.Fmi2Adapter", 3: "_fmi.Fmi3Adapter, Fmi3Slave"}[fmi_version]
-        assert f"class {case.model}(_model.{case.model}, {bases}):" in entry
+        if fmi_version == 2:
+            assert f"class {case.model}(_model.{case.model}, _fmi.Fmi2Adapter):" in entry
+        else:  # imports kept for the instantiation when they fail (fmu_build._DEFERRED_IMPORT)
+            assert f"    _BASES = (_model.{case.model}, _fmi.Fmi3Adapter)\n" in entry
+            assert f"class {case.model}(*_BASES, Fmi3Slave):" in entry
         other = 5 - fmi_version
         assert not any(n.endswith(f"fmi_slave_support/fmi{other}.py") for n in names)
         requirements = archive.read("resources/requirements.txt").decode().split()

@@ -11,6 +11,7 @@ from __future__ import annotations
 from pathlib import Path
 import shutil
 import subprocess
+import tempfile
 
 import fmpy
 
@@ -35,12 +36,16 @@ def compile_host(folder: Path, fmi_version: int = 2) -> Path:
 
 
 class Loaded:
-    """An extracted FMU and what the host needs of its model description."""
+    """An FMU extracted into a new folder under ``folder`` (the caller's, so that it goes
+    with it: a self-contained FMU unpacks to 100 MB) and what the host needs of its model
+    description."""
 
-    def __init__(self, fmu: Path, instance: str):
+    def __init__(self, fmu: Path, instance: str, folder: Path):
         self.instance = instance
         self.description = fmpy.read_model_description(str(fmu))
-        self.folder = Path(fmpy.extract(str(fmu)))
+        folder.mkdir(parents=True, exist_ok=True)
+        self.folder = Path(fmpy.extract(str(fmu), tempfile.mkdtemp(prefix=f"{instance}_",
+                                                                   dir=folder)))
         self.variables = {v.name: v for v in self.description.modelVariables}
         self.inputs = [v.name for v in self.description.modelVariables if v.causality == "input"]
         self.outputs = [v.name for v in self.description.modelVariables
@@ -76,7 +81,8 @@ def system_config(package: Path, scenario_id: str, folder: Path, stop_time: floa
     structure = read_ssd(extract_ssp(package, folder / "ssp"))
     scenario = next(s for s in list_scenarios(package) if s.id == scenario_id)
     parameters = component_parameters(structure, scenario, {})
-    loaded = [Loaded(folder / "ssp" / c.source, name) for name, c in structure.components.items()]
+    loaded = [Loaded(folder / "ssp" / c.source, name, folder / "unpacked")
+              for name, c in structure.components.items()]
     position = {fmu.instance: i for i, fmu in enumerate(loaded)}
     lines = [fmu.declaration() for fmu in loaded]
     for i, fmu in enumerate(loaded):
@@ -94,7 +100,7 @@ def system_config(package: Path, scenario_id: str, folder: Path, stop_time: floa
 def single_config(fmu: Path, folder: Path, start_values: dict, inputs: dict,
                   steps: int, step: float = 1e-3) -> tuple[Path, list[str]]:
     """One FMU alone, its inputs held at ``inputs``."""
-    loaded = Loaded(fmu, "alone")
+    loaded = Loaded(fmu, "alone", folder / "unpacked")
     lines = [loaded.declaration(), *loaded.parameter_lines(0, {**start_values, **inputs}),
              *loaded.variable_lines(0), f"run 0.0 {step!r} {steps}"]
     config = folder / "alone.cfg"

@@ -59,12 +59,14 @@ def _simulate(programs: Path, package: Path, folder: Path, stop_time: float, *, 
     command = [programs / "ecos", "simulate", "--path", package, "--stopTime", str(stop_time),
                "--stepSize", "0.001", "--parameterSet", "default"]
     path = f"{programs}:/usr/bin:/bin"  # proxyfmu beside it; ecos unpacks with the system's tools
+    # ecos leaves the unpacked package in TMPDIR (110 MB a run): the test's folder takes it
+    setting = {"PATH": path, "TMPDIR": str(folder)}
     if hidden:
         done = run_without_python(command, extra=[clean_room.python.parent.parent], cwd=folder,
-                                  environment={"PATH": path})
+                                  environment=setting)
     else:
-        variables = [f"{k}={v}" for k, v in python_environment().items()]
-        done = subprocess.run(["env", "-i", f"PATH={path}", *variables, *map(str, command)],
+        variables = [f"{k}={v}" for k, v in {**setting, **python_environment()}.items()]
+        done = subprocess.run(["env", "-i", *variables, *map(str, command)],
                               cwd=folder, capture_output=True, text=True, timeout=900)
     assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
     return (folder / f"{package.stem}.csv").read_bytes()
