@@ -16,7 +16,7 @@ import os
 import sys
 import traceback
 
-from . import checks, contract
+from . import checks, contract, instance
 
 CHECKS = {**checks.CHECKS, **contract.CHECKS}
 
@@ -40,6 +40,7 @@ def main(argv) -> int:
 
 if __name__ == "__main__":
     code = main(sys.argv)
+    instance.remove_extracted()
     print("passed" if code == 0 else f"exit {code}")
     sys.stdout.flush()
     sys.stderr.flush()

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 from contextlib import contextmanager
 from pathlib import Path
+import shutil
 
 import fmpy
 from fmpy.fmi1 import FMICallException
@@ -62,6 +63,14 @@ def description_and_folder(fmu: Path):
     if fmu not in _extracted:
         _extracted[fmu] = (fmpy.read_model_description(str(fmu)), fmpy.extract(str(fmu)))
     return _extracted[fmu]
+
+
+def remove_extracted() -> None:
+    """Remove the folders this process extracted FMUs into (each check is a process of its
+    own, a few hundred per suite; the process ends with ``os._exit``, which runs no
+    ``atexit``).  Loaded binaries stay mapped: nothing of the process needs the files."""
+    while _extracted:
+        shutil.rmtree(_extracted.popitem()[1][1], ignore_errors=True)
 
 
 def input_and_output_names(fmu):
