@@ -92,10 +92,15 @@ def test_each_fmu_alone_in_the_c_host_with_nothing_set_equals_fmpy_on_the_lean_f
                                     START.get(model, {}), HELD[model], 500)
     result = run_host(hosts[version], config, environment={})
     assert result.returncode == 0, result.stderr[-3000:]
-    lean = fmpy.simulate_fmu(str(fmus_by_version[version][model]), stop_time=0.5,
-                             step_size=1e-3, output_interval=1e-3,
+    _assert_equals_fmpy_on(fmus_by_version[version][model], model, result.stdout, outputs, 0.5)
+
+
+def _assert_equals_fmpy_on(lean_fmu, model, stdout, outputs, stop_time):
+    """The C host's output columns equal fmpy's run of the lean FMU to 1e-12 (time arithmetic)."""
+    lean = fmpy.simulate_fmu(str(lean_fmu), stop_time=stop_time, step_size=1e-3,
+                             output_interval=1e-3,
                              start_values={**START.get(model, {}), **HELD[model]})
-    np.testing.assert_allclose(_table(result.stdout)[:, 1:],
+    np.testing.assert_allclose(_table(stdout)[:, 1:],
                                np.column_stack([lean[name] for name in outputs]),
                                rtol=1e-12, atol=1e-14)
 
@@ -153,12 +158,7 @@ def test_with_every_python_hidden_each_fmu_alone_equals_fmpy_on_the_lean_fmu(
                                     START.get(model, {}), HELD[model], 200)
     result = run_without_python([hosts[version], config], extra=[clean_room.python.parent.parent])
     assert result.returncode == 0, result.stdout[-2000:] + result.stderr[-3000:]
-    lean = fmpy.simulate_fmu(str(fmus_by_version[version][model]), stop_time=0.2,
-                             step_size=1e-3, output_interval=1e-3,
-                             start_values={**START.get(model, {}), **HELD[model]})
-    np.testing.assert_allclose(_table(result.stdout)[:, 1:],
-                               np.column_stack([lean[name] for name in outputs]),
-                               rtol=1e-12, atol=1e-14)
+    _assert_equals_fmpy_on(fmus_by_version[version][model], model, result.stdout, outputs, 0.2)
 
 
 def _without(fmu: Path, prefix: str, destination: Path) -> Path:
