@@ -49,6 +49,7 @@ bench: build
 	$(BIN)/python benchmarks/master_floor.py
 	$(BIN)/python benchmarks/soak.py
 	$(BIN)/python benchmarks/native_hosts.py
+	$(BIN)/python benchmarks/check_sequences.py
 
 clean:
 	rm -rf build results sweep study .pytest_cache

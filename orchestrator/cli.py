@@ -224,6 +224,30 @@ def _simulate(args) -> int:
     return 0
 
 
+def _check(args) -> int:
+    from tqdm import tqdm
+
+    from .checking import CheckOptions, check_fmus
+    from .checking.report import markdown, write_json
+    from .master.standalone import parse_assignments
+    _at_least_one("--jobs", args.jobs)
+    if args.sequences < 0:
+        raise ValueError(f"--sequences {args.sequences}: must be 0 or more")
+    options = CheckOptions(sequences=args.sequences, seed=args.seed,
+                           start_values=parse_assignments(args.set),
+                           inputs_csv=str(args.inputs) if args.inputs else None,
+                           python=str(args.python) if args.python else None,
+                           hang_timeout=args.timeout, jobs=args.jobs or os.cpu_count() or 1,
+                           checks=tuple(args.only) or None)
+    with tqdm(desc="cosim check", unit="row", file=sys.stderr, disable=None,
+              leave=False) as bar:
+        rows = check_fmus(args.fmus, options, progress=lambda row: bar.update())
+    print(markdown(rows), end="")
+    if args.json is not None:
+        write_json(rows, args.json)
+    return 0 if all(row.passed for row in rows) else 1
+
+
 class _DefaultsOnceFormatter(argparse.ArgumentDefaultsHelpFormatter):
     """Appends "(default: VALUE)" to an option's help unless the help states its default itself
     (an option whose default is None says what that means, e.g. "(default: one per core)")."""
@@ -403,6 +427,37 @@ def make_parser() -> argparse.ArgumentParser:
                           help="root folder of the build products")
     add_version_option(simulate)
     simulate.set_defaults(handler=_simulate)
+
+    checking = commands.add_parser(
+        "check", formatter_class=formatter,
+        help="the conformance suite on any FMI 2.0 or 3.0 co-simulation FMU: static checks, "
+             "the FMI contract under misuse and random call sequences, each probe in a "
+             "process of its own; a Markdown table (exit 0: every row holds, 1: not)")
+    checking.add_argument("fmus", nargs="+", type=Path, metavar="FMU", help="the FMUs to check")
+    checking.add_argument("--json", type=Path, default=None, metavar="FILE",
+                          help="also write the rows as JSON to FILE (default: none)")
+    checking.add_argument("--sequences", type=int, default=100, metavar="N",
+                          help="random call sequences per FMU (0: none)")
+    checking.add_argument("--seed", type=int, default=0, help="seed of the call sequences")
+    checking.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
+                          help="start value of the probes' runs, for each FMU that has NAME; "
+                               "repeatable (default: none, the FMUs' start values)")
+    checking.add_argument("--inputs", type=Path, default=None, metavar="CSV",
+                          help="input values of the probes' runs, one row per step (a header "
+                               "of variable names; the first column, time, is not read) "
+                               "(default: the inputs' start values)")
+    checking.add_argument("--python", type=Path, default=None,
+                          help="the Python of the probe processes, e.g. a venv an FMU is to "
+                               "run in; it needs fmpy and hypothesis (default: this one)")
+    checking.add_argument("--timeout", type=float, default=30.0, metavar="SECONDS",
+                          help="a probe that gives no answer for this long is killed and its "
+                               "row is 'hung'")
+    checking.add_argument("--jobs", type=int, default=None,
+                          help="probe processes at a time (default: one per core)")
+    checking.add_argument("--only", action="append", default=[], metavar="CHECK",
+                          help="run only this row (its key, as in the JSON); repeatable "
+                               "(default: every row)")
+    checking.set_defaults(handler=_check)
     return parser
 
 

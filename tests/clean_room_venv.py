@@ -1,4 +1,4 @@
-"""A throw-away venv holding only fmpy, libcosimpy and what the FMUs declare they need.
+"""A throw-away venv holding only fmpy, libcosimpy, hypothesis and what the FMUs declare they need.
 
 The conformance checks run there (:mod:`tests.clean_room`), one process per check, so that
 nothing of the project can stand in for the code an FMU bundles: the venv's ``sys.path``
@@ -18,9 +18,12 @@ import sys
 import zipfile
 
 HARNESS = Path(__file__).parent / "clean_room"
+#: cosim check's probes, which the harness uses and copies beside itself.
+PROBES = Path(__file__).parents[1] / "orchestrator" / "checking" / "fmu_probes"
 
-#: The importers the clean room offers besides the FMUs' requirements, at the test process's versions.
-IMPORTERS = ("fmpy", "libcosimpy")
+#: What the clean room offers besides the FMUs' requirements, at the test process's versions:
+#: the importers, and hypothesis for cosim check's call sequences.
+IMPORTERS = ("fmpy", "libcosimpy", "hypothesis")
 
 
 def fmu_requirements(fmus) -> list[str]:
@@ -79,6 +82,7 @@ def make_clean_room(folder: Path, fmus) -> CleanRoom:
     installed = subprocess.run([str(python), "-m", "pip", "install", "--quiet", *packages],
                                env=clean_environment(), capture_output=True, text=True)
     assert installed.returncode == 0, installed.stderr
-    shutil.copytree(HARNESS, folder / "harness" / "clean_room",
-                    ignore=shutil.ignore_patterns("__pycache__"))
+    for package in (HARNESS, PROBES):
+        shutil.copytree(package, folder / "harness" / package.name,
+                        ignore=shutil.ignore_patterns("__pycache__"))
     return clean_room_in(folder)

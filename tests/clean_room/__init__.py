@@ -4,5 +4,6 @@
 built FMU; the test process starts it, one process per test, in a throw-away venv that holds
 only fmpy, libcosimpy and what the FMUs' ``requirements.txt`` declare
 (``tests/clean_room_venv.py``).  Its modules import nothing of the project: only the
-standard library, numpy, lxml and fmpy.
+standard library, numpy, fmpy and ``fmu_probes``, the probes of ``cosim check``
+(``orchestrator/checking/fmu_probes``), copied beside it, which do the same.
 """

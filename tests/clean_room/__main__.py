@@ -16,9 +16,11 @@ import os
 import sys
 import traceback
 
-from . import checks, contract, instance
+from fmu_probes import instance
 
-CHECKS = {**checks.CHECKS, **contract.CHECKS}
+from . import checks
+
+CHECKS = checks.CHECKS
 
 #: Names under which the project's code could be imported instead of an FMU's own copy.
 PROJECT_NAMES = ("flexible_robot_cosim", "fmus", "orchestrator")

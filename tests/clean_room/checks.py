@@ -1,4 +1,9 @@
-"""The checks the conformance suite runs on a built FMU, each in a process of its own.
+"""The project's own checks of a built FMU, each in a process of its own.
+
+What holds for any FMU (the life cycle, the FMI contract under misuse, random call
+sequences) is ``cosim check``'s, which the suite runs (``fmu_probes``, the checker's probes,
+are copied beside this harness); these checks know more of our FMUs: the cross-check
+reference, the parameters that must be refused and the messages that say so, the seeds.
 
 Each check takes a *spec* (a dict decoded from JSON: ``fmu`` the FMU's path, and what the
 check needs: the cross-check pair ``input_csv``/``reference_csv``, ``start_values``,
@@ -9,21 +14,14 @@ from __future__ import annotations
 
 import math
 
-import fmpy
 import numpy as np
 from fmpy.fmi1 import FMICallException
+from fmu_probes.driving import read_csv
+from fmu_probes.instance import (STATUS_DISCARD as FMI2_STATUS_DISCARD,
+                                 STATUS_ERROR as FMI2_STATUS_ERROR, input_and_output_names,
+                                 open_instance)
 
 from .comparison import assert_close_to_scale
-from .instance import input_and_output_names, open_instance
-
-FMI2_STATUS_DISCARD, FMI2_STATUS_ERROR = 2, 3
-
-
-def read_csv(path):
-    """Header names and the float table of a cross-check CSV."""
-    with open(path, encoding="utf-8") as stream:
-        header = stream.readline().strip().split(",")
-    return header, np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
 
 
 def _drive(instance, fmu, inputs, sign=1.0):
@@ -61,30 +59,8 @@ def cross_check(spec):
     assert_close_to_scale(result[:, 1:], reference[:, 1:], output_names)
 
 
-def life_cycle(spec):
-    """Instantiate, set up, initialise, step, terminate, free; no message of Discard or worse."""
-    fmu = spec["fmu"]
-    _, output_names = input_and_output_names(fmu)
-    _, inputs = read_csv(spec["input_csv"])
-    with open_instance(fmu, "life_cycle") as instance:
-        instance.slave.setupExperiment(startTime=0.0, stopTime=1.0)
-        instance.slave.enterInitializationMode()
-        initial = instance.get(output_names)
-        instance.slave.exitInitializationMode()
-        assert instance.get(output_names) == initial
-        values = _drive(instance, fmu, inputs[:101])[-1].tolist()
-        assert all(math.isfinite(v) for v in values), values
-        assert values != initial
-    assert not [m for status, _, m in instance.log if status >= FMI2_STATUS_DISCARD], instance.log
 
 
-def simulate_with_fmpy(spec):
-    """fmpy's own ``simulate_fmu`` runs 0.5 s with the FMU's defaults, all outputs finite."""
-    result = fmpy.simulate_fmu(spec["fmu"], stop_time=0.5, step_size=1e-3, output_interval=1e-3)
-    assert len(result) == 501, len(result)
-    assert abs(result["time"][-1] - 0.5) < 1e-12
-    _, output_names = input_and_output_names(spec["fmu"])
-    assert all(np.all(np.isfinite(result[name])) for name in output_names)
 
 
 def two_instances(spec):
@@ -112,18 +88,6 @@ def two_instances(spec):
     assert other != rows[-1]
 
 
-def reset(spec):
-    """After ``fmi2Reset`` and the same parameters, a run equals a fresh instance's bit for bit."""
-    fmu = spec["fmu"]
-    fresh = _run_cross_check(spec, "fresh")
-    _, inputs = read_csv(spec["input_csv"])
-    with open_instance(fmu, "reset") as instance:
-        instance.initialize({**spec["start_values"], **spec["variant"]})
-        _drive(instance, fmu, inputs[:50], sign=-1.0)
-        instance.slave.reset()
-        instance.initialize(spec["start_values"])
-        rows = _drive(instance, fmu, inputs)
-    np.testing.assert_array_equal(rows, fresh[:, 1:])
 
 
 def seeds(spec):
@@ -198,17 +162,6 @@ def non_finite_input(spec):
         assert "t = 0.003 s" in message, message
 
 
-def repeated_instances(spec):
-    """Fifty instances one after another in one process run and give the same outputs."""
-    fmu = spec["fmu"]
-    _, inputs = read_csv(spec["input_csv"])
-    runs = []
-    for k in range(spec.get("count", 50)):
-        with open_instance(fmu, f"instance_{k}") as instance:
-            instance.initialize(spec["start_values"])
-            runs.append(_drive(instance, fmu, inputs[:5]))
-    for run in runs[1:]:
-        np.testing.assert_array_equal(run, runs[0])
 
 
 def builds_side_by_side(spec):
@@ -261,7 +214,27 @@ def ssp_in_libcosim(spec):
     np.savez(spec["out"], **columns)
 
 
+def run_ended(spec):
+    """A step the model cannot complete (``run_ender``'s inputs or parameters) is discarded
+    and ends the run: a later step is discarded, its message naming why (``reason``)."""
+    ender = spec["run_ender"]
+    assert ender["inputs"] or ender["parameters"]
+    with open_instance(spec["fmu"], "ended") as instance:
+        instance.initialize({**spec["start_values"], **ender["parameters"]})
+        instance.set(ender["inputs"])
+        for what in ("the run-ending step", "a step after the run ended"):
+            count = len(instance.log)
+            try:
+                instance.slave.doStep(0.0, 1e-3)
+            except FMICallException as raised:
+                assert raised.status == FMI2_STATUS_DISCARD, (what, raised.status)
+            else:
+                raise AssertionError(f"{what} was not discarded")
+            instance.set({name: 0.0 for name in ender["inputs"]})
+    errors = "\n".join(m for status, _, m in instance.log[count:] if status >= FMI2_STATUS_ERROR)
+    assert ender["reason"] in errors, errors
+
+
 CHECKS = {check.__name__: check for check in (
-    cross_check, life_cycle, simulate_with_fmpy, two_instances, reset, seeds, bad_parameter,
-    parameter_fixed_in_initialisation, non_finite_input, repeated_instances, builds_side_by_side,
-    ssp_in_libcosim)}
+    cross_check, two_instances, seeds, bad_parameter, parameter_fixed_in_initialisation,
+    non_finite_input, run_ended, builds_side_by_side, ssp_in_libcosim)}

@@ -16,7 +16,7 @@ import numpy as np
 
 from flexible_robot_cosim.orchestrator.packaging.fmu_build import FMU_SOURCES
 
-from tests.clean_room.instance import input_and_output_names
+from flexible_robot_cosim.orchestrator.checking.fmu_probes.instance import input_and_output_names
 
 from .cases import CASES, ConformanceCase
 

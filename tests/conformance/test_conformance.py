@@ -17,13 +17,14 @@ from pathlib import Path
 import fmpy
 import numpy as np
 import pytest
-from fmpy.validation import validate_fmu
 from lxml import etree
 
 from flexible_robot_cosim.orchestrator.packaging.fmu_build import (
     COSIMULATION_MODELS, ENTRY_SUFFIX, FMU_SOURCES, build_fmu, bundled_package, fmus_folder)
+from flexible_robot_cosim.orchestrator.checking import CheckOptions, check_fmus, static
+from flexible_robot_cosim.orchestrator.checking.fmu_probes.contract import PROBES
 from flexible_robot_cosim.orchestrator.packaging.fmu_docs import variable_table
-from tests.clean_room.checks import read_csv
+from flexible_robot_cosim.orchestrator.checking.fmu_probes.driving import read_csv
 from tests.clean_room.comparison import CROSS_CHECK_TOLERANCE, assert_close_to_scale
 from tests.clean_room_venv import clean_environment
 from tests.other_rounding import rounding_otherwise
@@ -67,16 +68,26 @@ def test_every_fmu_has_a_case():
     assert sorted(case_ids) == sorted(COSIMULATION_MODELS)
 
 
-def test_fmpy_validation_reports_no_problem(fmu):
-    assert validate_fmu(str(fmu)) == []
+#: A fixed seed and a small count for the suite's call sequences (the benchmark runs 2,000).
+SUITE_SEQUENCES, SUITE_SEED = 30, 20261217
 
 
-def test_model_description_is_valid_against_the_fmi_schema(fmu, fmi_version):
-    schema_file = (Path(fmpy.__file__).parent / "schema" / f"fmi{fmi_version}"
-                   / f"fmi{fmi_version}ModelDescription.xsd")
-    schema = etree.XMLSchema(etree.parse(str(schema_file)))
-    tree = _description_tree(fmu)
-    assert schema.validate(tree), schema.error_log
+def check_row(fmu, check, clean_room, **options):
+    """``cosim check``'s row ``check`` of ``fmu``, its probes run in the clean room."""
+    [row] = check_fmus([fmu], CheckOptions(python=str(clean_room.python), checks=(check,),
+                                           sequences=SUITE_SEQUENCES, seed=SUITE_SEED,
+                                           **options))
+    return row
+
+
+def assert_holds(row):
+    assert row.verdict == "holds", f"{row.check}: {row.verdict}: {row.detail}"
+
+
+@pytest.mark.parametrize("check", list(static.CHECKS))
+def test_the_static_checks_hold(fmu, check, clean_room):
+    """fmpy's validation, the FMI XSD, fmu-manipulation-toolbox's checker (cosim check's rows)."""
+    assert_holds(check_row(fmu, check, clean_room))
 
 
 def test_every_variable_has_a_description_and_every_real_a_declared_unit(fmu):
@@ -158,32 +169,6 @@ def test_declared_ranges(case, fmu):
         assert declared[name] == expected, name
 
 
-def test_fmu_manipulation_toolbox_reports_the_fmu_compliant(fmu, fmi_version):
-    """An independent checker (fmutool -check: XSD and semantics of the model description)."""
-    result = subprocess.run([str(Path(sys.executable).parent / "fmutool"), "-input", str(fmu),
-                             "-check"], capture_output=True, text=True)
-    report = result.stdout + result.stderr
-    assert result.returncode == 0, report
-    assert f"This FMU seems to be compliant with FMI-{fmi_version}.0." in report, report
-    assert f"No semantic error against the FMI-{fmi_version} standard." in report, report
-
-
-def test_fmu_manipulation_toolbox_catches_a_broken_description(built_fmus, tmp_path):
-    """The checker can fail: an output declared with variability="fixed" is not FMI 2.0."""
-    fmu = built_fmus["SquareTrajectory"]
-    broken = tmp_path / "SquareTrajectory.fmu"
-    with zipfile.ZipFile(fmu) as source, zipfile.ZipFile(broken, "w") as target:
-        for item in source.infolist():
-            data = source.read(item)
-            if item.filename == "modelDescription.xml":
-                data = data.replace(b'causality="output" variability="continuous"',
-                                    b'causality="output" variability="fixed"', 1)
-            target.writestr(item, data)
-    result = subprocess.run([str(Path(sys.executable).parent / "fmutool"), "-input", str(broken),
-                             "-check"], capture_output=True, text=True)
-    assert "No semantic error against the FMI-2 standard." not in result.stdout + result.stderr
-
-
 def test_every_output_is_an_initial_unknown(fmu):
     description = fmpy.read_model_description(str(fmu))
     outputs = {v.name for v in description.modelVariables if v.causality == "output"}
@@ -230,11 +215,9 @@ def test_the_fmu_reproduces_its_cross_check_reference(case, fmu, clean_room):
     clean_room.check("cross_check", **case.spec(fmu))
 
 
-@pytest.mark.parametrize("check", ["life_cycle", "simulate_with_fmpy", "two_instances", "reset",
-                                   "repeated_instances"])
-def test_fmu_in_the_clean_room(case, fmu, clean_room, check):
-    """See each check's docstring in tests/clean_room/checks.py."""
-    clean_room.check(check, **case.spec(fmu))
+def test_two_instances_in_lockstep_stay_independent(case, fmu, clean_room):
+    """See two_instances in tests/clean_room/checks.py."""
+    clean_room.check("two_instances", **case.spec(fmu))
 
 
 @pytest.mark.numerics
@@ -324,16 +307,71 @@ def test_non_finite_input_discards_the_step_naming_input_and_time(case, fmus_by_
     clean_room.check("non_finite_input", **case.spec(fmu, bad_value=bad_value))
 
 
-CONTRACT_ROWS = ["fixed_parameters_after_initialisation", "tunable_parameters",
-                 "value_reference_misuse", "step_outside_step_mode", "bad_step_arguments",
-                 "variable_step_sizes", "fmu_state", "output_dependencies"]
+def _contract_options(case):
+    return {"start_values": case.start_values, "inputs_csv": str(case.input_csv)}
 
 
-@pytest.mark.parametrize("row", CONTRACT_ROWS)
-def test_the_fmi_contract_holds_under_misuse(case, fmu, clean_room, row):
-    """One row of the FMU READMEs' contract table, in a process of its own (a crash fails
-    this test only); see each check's docstring in tests/clean_room/contract.py."""
-    clean_room.check(row, **case.spec(fmu))
+@pytest.mark.parametrize("check", [name for name in PROBES
+                                   if name not in ("tunable_parameters", "output_dependencies",
+                                                   "variable_step_sizes")])
+def test_the_fmi_contract_holds(case, fmu, clean_room, check):
+    """One row of cosim check's contract table (the FMU READMEs' table), with the case's start
+    values and cross-check inputs; see each probe's docstring in
+    orchestrator/checking/fmu_probes/contract.py."""
+    assert_holds(check_row(fmu, check, clean_room, **_contract_options(case)))
+
+
+def test_each_tunable_parameter_has_an_effect_from_the_next_step(case, fmu, clean_room):
+    """cosim check's row, and what it saw: only the PID's tunables, inactive under the
+    case's FLS-LQG law, leave the outputs alone (and move them under the PID law)."""
+    row = check_row(fmu, "tunable_parameters", clean_room, **_contract_options(case))
+    if not case.tunable:
+        assert row.verdict == "n/a", row
+        return
+    assert_holds(row)
+    inactive = [name for name, start in case.tunable.items() if start]
+    assert row.data["without_effect"] == inactive, row.data
+    for name, start in case.tunable.items():
+        if start:
+            options = {**_contract_options(case), "start_values": {**case.start_values, **start}}
+            row = check_row(fmu, "tunable_parameters", clean_room, **options)
+            assert name not in row.data["without_effect"], (name, row.data)
+
+
+def test_the_declared_output_dependencies_are_exactly_those_seen(case, fmu, clean_room):
+    """cosim check's row (no undeclared dependency), and no declared one unseen: each input
+    perturbed alone at three points of the cross-check run."""
+    row = check_row(fmu, "output_dependencies", clean_room, **_contract_options(case))
+    if case.model == "SquareTrajectory":
+        assert row.verdict == "n/a", row
+        return
+    assert_holds(row)
+    assert row.data["observed"] == row.data["declared"], row.data
+
+
+def test_variable_step_sizes_and_a_response_independent_of_the_step(case, fmu, clean_room):
+    """cosim check's row; with no noise and no input (``quiet``) the plant's response at
+    100 ms equals its response at 1 ms (it sub-steps)."""
+    options = {"start_values": {**case.start_values, **case.quiet}}
+    row = check_row(fmu, "variable_step_sizes", clean_room, **options)
+    assert_holds(row)
+    if case.quiet:
+        final = row.data["final"]
+        np.testing.assert_allclose(final["0.1"], final["0.001"], rtol=1e-9, atol=1e-12)
+
+
+def test_random_call_sequences_neither_crash_nor_hang_and_every_refusal_is_logged(fmu,
+                                                                                   clean_room):
+    """A fixed-seed set of cosim check's sequences (``benchmarks/check_sequences.py`` runs
+    2,000 per FMU and version); none ends in Fatal."""
+    row = check_row(fmu, "sequences", clean_room)
+    assert_holds(row)
+    assert row.data["sequences"] >= SUITE_SEQUENCES and row.data["fatal"] == 0, row.data
+
+
+def test_a_run_that_the_model_cannot_complete_is_over(case, fmu, clean_room):
+    """See run_ended in tests/clean_room/checks.py."""
+    clean_room.check("run_ended", **case.spec(fmu))
 
 
 def _without(fmu: Path, member: str, destination: Path) -> Path:

@@ -74,3 +74,9 @@ def test_the_installed_wheel_builds_lists_and_runs_from_another_directory(wheel,
     assert here.returncode == 0, here.stderr
     assert ((work / "results" / "baseline" / "results.csv").read_bytes()
             == (tmp_path / "here" / "baseline" / "results.csv").read_bytes())
+    # cosim check from the wheel: its probes ship in the package, the checkout is not there.
+    checked = cosim("check", "out/fmus3/SquareTrajectory.fmu", "--sequences", "5", "--json",
+                    "check.json")
+    assert "every row holds" in checked, checked
+    rows = json.loads((work / "check.json").read_text())["rows"]
+    assert {row["check"] for row in rows} >= {"xml_schema", "fmu_state", "sequences"}

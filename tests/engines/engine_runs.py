@@ -22,8 +22,8 @@ from flexible_robot_cosim.orchestrator.master.scenario import component_paramete
 from flexible_robot_cosim.orchestrator.ssp_io.package import list_scenarios
 from flexible_robot_cosim.orchestrator.ssp_io.package import extract_ssp
 from flexible_robot_cosim.orchestrator.ssp_io.system_structure import read_ssd
-from tests.clean_room.checks import read_csv
-from tests.clean_room.instance import open_instance
+from flexible_robot_cosim.orchestrator.checking.fmu_probes.driving import read_csv
+from flexible_robot_cosim.orchestrator.checking.fmu_probes.instance import open_instance
 
 STEP = 1e-3
 STEP_NS = 1_000_000

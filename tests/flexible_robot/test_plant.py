@@ -11,7 +11,7 @@ from flexible_robot_cosim.fmus.flexible_robot import (ArmParameters, FlexibleRob
                                                       NoiseParameters, OUTPUT_NAMES,
                                                       PlantDivergedError, SensorFaults,
                                                       TorqueOffset)
-from tests.clean_room.instance import open_instance
+from flexible_robot_cosim.orchestrator.checking.fmu_probes.instance import open_instance
 from tests.conformance.independent.arm import ArmModel
 
 from . import independent_model

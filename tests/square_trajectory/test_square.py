@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from flexible_robot_cosim.fmus.square_trajectory import SquareParameters, SquarePath
-from tests.clean_room.instance import open_instance
+from flexible_robot_cosim.orchestrator.checking.fmu_probes.instance import open_instance
 
 
 CORNERS = [(6.3, -6.3), (6.3, 6.3), (-6.3, 6.3), (-6.3, -6.3), (6.3, -6.3)]

@@ -49,7 +49,10 @@ class Fmi2Adapter(CommonCalls, Fmi2Slave):
         return scalar.value_reference
 
     def log_error(self, message: str):
-        self.log(f"{self.instance_name}: {message}", Fmi2Status.error)
+        """Log ``message`` as an error.  FMI 2.0's logger takes a printf format and pythonfmu
+        passes the text as one, so each '%' (of the importer's instance name, of a value's
+        text) goes as '%%': a formatting importer would read arguments that are not there."""
+        self.log(f"{self.instance_name}: {message}".replace("%", "%%"), Fmi2Status.error)
 
     # ------------------------------------------------------------ values
     def get_real(self, vrs):

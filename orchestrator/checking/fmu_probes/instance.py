@@ -1,16 +1,18 @@
-"""A small context manager around ``fmpy.fmi2.FMU2Slave`` or ``fmpy.fmi3.FMU3Slave``,
-independent of the project.
+"""One FMU instance driven through fmpy's ctypes bindings, as an importer drives it.
 
-It instantiates with logging on (pythonfmu drops every message otherwise), keeps the
-FMU's log messages, resolves variable names to value references and always frees the
-instance.  An FMI 3.0 FMU is driven through :class:`Fmi3AsFmi2`, which gives
-``FMU3Slave`` the FMI 2.0 names the checks call, so every check runs on both versions.
-It imports nothing of the project, so it also serves the clean room.
+:class:`Instance` wraps ``fmpy.fmi2.FMU2Slave`` or ``fmpy.fmi3.FMU3Slave``: it instantiates
+with logging on (pythonfmu drops every message otherwise), keeps the FMU's log messages,
+resolves variable names to value references, reads and writes variables of any of the
+types the checks use, and writes the name of every FMI call to the probe's journal before
+making it (:mod:`.journal`), so that a crash is reported with the call it happened in.  An
+FMI 3.0 FMU is driven through :class:`Fmi3AsFmi2`, which gives ``FMU3Slave`` the FMI 2.0
+names the probes call, so every probe runs on both versions.
 """
 
 from __future__ import annotations
 
 from contextlib import contextmanager
+from ctypes import byref
 from pathlib import Path
 import shutil
 
@@ -19,11 +21,18 @@ from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
                        fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, calloc, free)
 from fmpy.fmi3 import FMU3Slave
+from fmpy.logging import addLoggerProxy
 
-FMI2_STATUS_FATAL = 4
+from . import journal
+
+STATUS_OK, STATUS_WARNING, STATUS_DISCARD, STATUS_ERROR, STATUS_FATAL = range(5)
+STATUS_NAMES = ("OK", "Warning", "Discard", "Error", "Fatal", "Pending")
 
 #: The variable types of both versions by what they hold.
 REAL_TYPES, INTEGER_TYPES = ("Real", "Float64"), ("Integer", "Int32")
+#: The types the probes read and write (FMI 3.0's other integer and float widths, strings
+#: and binaries are left alone).
+HANDLED_TYPES = (*REAL_TYPES, *INTEGER_TYPES, "Boolean")
 
 
 class Fmi3AsFmi2:
@@ -54,6 +63,56 @@ class Fmi3AsFmi2:
     def deSerializeFMUstate(self, data):
         return self._slave.deserializeFMUState(data)
 
+
+#: The C function each FMI 3.0 call of :class:`Fmi3AsFmi2` makes (setupExperiment makes none).
+_FMI3_FUNCTIONS = {"setReal": "SetFloat64", "getReal": "GetFloat64", "setInteger": "SetInt32",
+                   "getInteger": "GetInt32", "getFMUstate": "GetFMUState",
+                   "setFMUstate": "SetFMUState", "freeFMUstate": "FreeFMUState",
+                   "serializeFMUstate": "SerializeFMUState",
+                   "deSerializeFMUstate": "DeserializeFMUState"}
+
+
+def function_name(fmi_version: int, method: str) -> str:
+    """The FMI C function an fmpy method calls: ``doStep`` is ``fmi2DoStep`` or ``fmi3DoStep``."""
+    if fmi_version == 3:
+        return "fmi3" + _FMI3_FUNCTIONS.get(method, method[0].upper() + method[1:])
+    return "fmi2" + method[0].upper() + method[1:]
+
+
+class _Journaled:
+    """The slave, each call written to the journal (its C function's name) before it is made."""
+
+    def __init__(self, slave, fmi_version: int):
+        self._slave, self._version = slave, fmi_version
+
+    def __getattr__(self, name):
+        attribute = getattr(self._slave, name)
+        if not callable(attribute):
+            return attribute
+        function = function_name(self._version, name)
+
+        def call(*args, **kwargs):
+            journal.write({"call": function})
+            return attribute(*args, **kwargs)
+
+        return call
+
+
+#: The log of each FMI 2.0 instance, by the componentEnvironment its callbacks carry.
+_fmi2_logs: dict[int, callable] = {}
+
+
+def _dispatch(environment, instance_name, status, category, message):
+    keep = _fmi2_logs.get(environment or 0)
+    if keep is not None:
+        keep(status, category, message)
+
+
+#: One logger for every FMI 2.0 instance of the process, behind fmpy's native proxy, which
+#: formats a message with its variadic arguments (ctypes cannot) and keeps one logger per
+#: process; the componentEnvironment says whose message it is.
+_FMI2_LOGGER = fmi2CallbackLoggerTYPE(_dispatch)
+
 _extracted: dict[Path, tuple] = {}
 
 
@@ -66,9 +125,9 @@ def description_and_folder(fmu: Path):
 
 
 def remove_extracted() -> None:
-    """Remove the folders this process extracted FMUs into (each check is a process of its
-    own, a few hundred per suite; the process ends with ``os._exit``, which runs no
-    ``atexit``).  Loaded binaries stay mapped: nothing of the process needs the files."""
+    """Remove the folders this process extracted FMUs into (each probe is a process of its
+    own; the process ends with ``os._exit``, which runs no ``atexit``).  Loaded binaries
+    stay mapped: nothing of the process needs the files."""
     while _extracted:
         shutil.rmtree(_extracted.popitem()[1][1], ignore_errors=True)
 
@@ -99,21 +158,26 @@ class Instance:
                              (message or b"").decode("utf-8", "replace")))
 
         identifier = self.description.coSimulation.modelIdentifier
+        journal.write({"call": function_name(self.fmi_version, "instantiate")})
         if self.fmi_version == 3:
             slave = FMU3Slave(guid=self.description.instantiationToken, unzipDirectory=folder,
                               modelIdentifier=identifier, instanceName=instance_name)
             slave.instantiate(loggingOn=True,
                               logMessage=lambda environment, *entry: keep(*entry))
-            self.slave = Fmi3AsFmi2(slave)
+            self.slave = _Journaled(Fmi3AsFmi2(slave), 3)
             return
-        self.slave = FMU2Slave(guid=self.description.guid, unzipDirectory=folder,
-                               modelIdentifier=identifier, instanceName=instance_name)
+        slave = FMU2Slave(guid=self.description.guid, unzipDirectory=folder,
+                          modelIdentifier=identifier, instanceName=instance_name)
         self._callbacks = fmi2CallbackFunctions()  # owns the C callbacks while the instance lives
-        self._callbacks.logger = fmi2CallbackLoggerTYPE(
-            lambda environment, instance, *entry: keep(*entry))
+        key = len(_fmi2_logs) + 1
+        _fmi2_logs[key] = keep
+        self._callbacks.componentEnvironment = key
+        self._callbacks.logger = _FMI2_LOGGER
         self._callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
         self._callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-        self.slave.instantiate(callbacks=self._callbacks, loggingOn=True)
+        addLoggerProxy(byref(self._callbacks))
+        slave.instantiate(callbacks=self._callbacks, loggingOn=True)
+        self.slave = _Journaled(slave, 2)
 
     def vr(self, names):
         """Value references of ``names``."""
@@ -129,6 +193,11 @@ class Instance:
         """Real values of ``names`` in one call."""
         return self.slave.getReal(self.vr(names))
 
+    def read(self, names) -> list:
+        """Values of ``names`` of any handled type, each read with the getter of its type."""
+        return [getattr(self.slave, f"get{self.variables[n].type}")(self.vr([n]))[0]
+                for n in names]
+
     def initialize(self, start_values: dict | None = None, start_time: float = 0.0):
         """setupExperiment, enter initialisation, set ``start_values``, exit initialisation."""
         self.slave.setupExperiment(startTime=start_time)
@@ -139,6 +208,10 @@ class Instance:
     def messages(self, minimum_status: int = 1) -> str:
         """The captured messages with status ≥ ``minimum_status``, one per line."""
         return "\n".join(m for status, _, m in self.log if status >= minimum_status)
+
+    def fatal(self) -> bool:
+        """Whether the FMU logged a Fatal message (then only freeInstance may be called)."""
+        return any(status == STATUS_FATAL for status, _, _ in self.log)
 
 
 @contextmanager
@@ -152,7 +225,7 @@ def open_instance(fmu: Path, instance_name: str = "instance"):
     try:
         yield instance
     finally:
-        if not any(status == FMI2_STATUS_FATAL for status, _, _ in instance.log):
+        if not instance.fatal():
             try:
                 instance.slave.terminate()
             except FMICallException:  # e.g. an instance still in initialisation mode

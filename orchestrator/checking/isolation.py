@@ -1,0 +1,146 @@
+"""Each probe in a child process: a crash or a hang becomes a verdict, never a dead checker.
+
+The child is ``python -m fmu_probes`` (:mod:`.fmu_probes`) in an interpreter of the caller's
+choice, with the probes' folder as its only addition to ``sys.path``.  It writes its
+verdict to a file; it writes a journal line before every FMI call, so when it dies without
+a verdict the journal's last call is where it died, and when the journal stops growing for
+``hang_timeout`` seconds it is killed and reported as hung in that call.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+import json
+import os
+from pathlib import Path
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+
+#: The folder holding :mod:`.fmu_probes`, put on the child's ``sys.path``.
+PROBES_ROOT = Path(__file__).parent
+JOURNAL_VARIABLE = "FMU_CHECK_JOURNAL"
+
+#: Seconds without a new journal line after which a probe is killed as hung.
+HANG_TIMEOUT = 30.0
+
+
+@dataclass
+class Outcome:
+    """What one probe process gave.
+
+    Attributes
+    ----------
+    verdict : str
+        ``holds``, ``fails``, ``n/a``, ``crashed`` or ``hung``.
+    detail : str
+        One line for the table.
+    data : dict
+        What the probe saw (see each probe's docstring).
+    journal : list of dict
+        The child's journal (for a crash: the calls up to it).
+    seconds : float
+        Wall-clock time of the process.
+    """
+
+    verdict: str
+    detail: str = ""
+    data: dict = field(default_factory=dict)
+    journal: list = field(default_factory=list)
+    seconds: float = 0.0
+    output: str = ""
+
+
+def child_environment(journal: Path) -> dict:
+    """This process's environment with the probes on ``sys.path`` and nothing else added."""
+    env = {k: v for k, v in os.environ.items()
+           if k not in ("PYTHONPATH", "PYTHONHOME", "PYTHONSTARTUP", "VIRTUAL_ENV")}
+    env.update(PYTHONPATH=str(PROBES_ROOT), PYTHONNOUSERSITE="1", PYTHONUNBUFFERED="1",
+               **{JOURNAL_VARIABLE: str(journal)})
+    return env
+
+
+def _read_journal(path: Path) -> list:
+    if not path.exists():
+        return []
+    entries = []
+    for line in path.read_text(encoding="utf-8", errors="replace").splitlines():
+        try:
+            entries.append(json.loads(line))
+        except ValueError:  # a line cut by the kill
+            break
+    return entries
+
+
+def last_call(journal: list) -> str:
+    """Where a journal ends: ``fmi2DoStep (call 57 of the probe)``."""
+    calls = [entry["call"] for entry in journal if "call" in entry]
+    if not calls:
+        return "before its first FMI call"
+    return f"in {calls[-1]} (call {len(calls)} of the probe)"
+
+
+def run_probe(probe: str, spec: dict, python=None, hang_timeout: float = HANG_TIMEOUT,
+              timeout: float = 3600.0) -> Outcome:
+    """Run the probe ``probe`` of :mod:`.fmu_probes` on ``spec`` in a child process.
+
+    Parameters
+    ----------
+    probe : str
+        A key of ``fmu_probes.contract.PROBES`` or ``fmu_probes.sequences.PROBES``.
+    spec : dict
+        JSON data: ``fmu`` and what the probe takes (see :class:`.fmu_probes.driving.Drive`).
+    python : path, optional
+        The interpreter of the child (default: this one); it needs fmpy (and hypothesis for
+        the sequences).
+    hang_timeout : float
+        Seconds without progress (a journal line) after which the child is killed [s].
+    timeout : float
+        Seconds the child may take in all [s].
+
+    Returns
+    -------
+    Outcome
+        The probe's verdict, or ``crashed`` (the signal or exit code and the call it died
+        in) or ``hung`` (the call that gave no answer).
+    """
+    with tempfile.TemporaryDirectory(prefix="cosim_check_") as folder:
+        folder = Path(folder)
+        journal, result = folder / "journal.jsonl", folder / "result.json"
+        (folder / "spec.json").write_text(json.dumps(spec), encoding="utf-8")
+        command = [str(python or sys.executable), "-m", "fmu_probes", probe,
+                   str(folder / "spec.json"), str(result)]
+        started = time.monotonic()
+        with open(folder / "output.txt", "wb") as output:
+            child = subprocess.Popen(command, cwd=folder, env=child_environment(journal),
+                                     stdout=output, stderr=subprocess.STDOUT,
+                                     start_new_session=True)
+            progress, hung = (started, -1), None
+            while child.poll() is None:
+                time.sleep(0.05)
+                now = time.monotonic()
+                size = journal.stat().st_size if journal.exists() else 0
+                if size != progress[1]:
+                    progress = (now, size)
+                if now - progress[0] > hang_timeout or now - started > timeout:
+                    hung = min(hang_timeout, now - started)
+                    os.killpg(child.pid, signal.SIGKILL)
+                    child.wait()
+        seconds = time.monotonic() - started
+        entries = _read_journal(journal)
+        text = (folder / "output.txt").read_text(encoding="utf-8", errors="replace")
+        if hung is not None:
+            return Outcome("hung", f"no answer in {hung:.0f} s {last_call(entries)}",
+                           journal=entries, seconds=seconds, output=text)
+        if result.exists():
+            verdict = json.loads(result.read_text(encoding="utf-8"))
+            return Outcome(verdict["verdict"], verdict.get("detail", ""), verdict.get("data", {}),
+                           entries, seconds, text + verdict.get("traceback", ""))
+        code = child.returncode
+        how = (signal.Signals(-code).name if code < 0 and -code in signal.valid_signals()
+               else f"exit {code}")
+        tail = next((line for line in reversed(text.strip().splitlines()) if line.strip()), "")
+        return Outcome("crashed", f"{how} {last_call(entries)}" + (f": {tail}" if tail else ""),
+                       journal=entries, seconds=seconds, output=text)
