@@ -182,15 +182,32 @@ class IntegrationSettings:
                               minimum=1)
     max_step: float = parameter(1e-3, "s", "Longest RK4 step: a communication step h is cut "
                                 "into at least ceil(h/max_step) steps", minimum=0.0)
+    max_substeps: int = parameter(100_000, None, "Most RK4 steps per communication step: a "
+                                  "longer step is refused (the default, 100 s at max_step)",
+                                  minimum=1)
 
     def problems(self) -> list[str]:
         """Return one message per invalid setting (empty when all are valid)."""
         found = [] if self.substeps >= 1 else [f"substeps = {self.substeps!r} must be >= 1"]
+        if self.max_substeps < max(self.substeps, 1):
+            found.append(f"max_substeps = {self.max_substeps!r} must be >= 1 and >= substeps "
+                         f"= {self.substeps!r}")
         return found + positive(self, ("max_step",))
 
     def steps(self, step_size: float) -> int:
         """The number of RK4 steps over a communication step of ``step_size`` [s]."""
         return max(self.substeps, math.ceil(step_size / self.max_step - _STEP_SLACK))
+
+    def step_problem(self, step_size: float) -> str | None:
+        """Why a communication step of ``step_size`` [s] is refused (None: it is not): it
+        would take more than ``max_substeps`` RK4 steps (an hour's step at 1 ms would keep
+        the importer waiting for a minute)."""
+        if step_size / self.max_step - _STEP_SLACK > self.max_substeps:
+            return (f"communicationStepSize = {step_size!r} s would take "
+                    f"{math.ceil(step_size / self.max_step - _STEP_SLACK)} RK4 steps of at most "
+                    f"max_step = {self.max_step!r} s, more than max_substeps = "
+                    f"{self.max_substeps!r}")
+        return None
 
 
 class _NormalStream:

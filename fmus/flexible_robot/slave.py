@@ -50,6 +50,9 @@ class FlexibleRobot(SlaveLogic):
     def core_outputs(self):
         return self._core.outputs()
 
+    def core_step_problem(self, step_size):
+        return self._core.integration.step_problem(step_size)
+
     def core_step(self, current_time, step_size):
         self._core.step(self.tau1, self.tau2, step_size, current_time + step_size)
 

@@ -135,7 +135,7 @@ CASES = [
                         ("rho1", 0.0), ("rho2", -0.3), ("Ja1", -1.0), ("Ja2", -10.0),
                         ("mh2", -2.0), ("mp", -1.0), ("sigma_w", -0.5),
                         ("sigma_theta", -1e-3), ("sigma_omega", -0.1), ("sigma_delta", -1.0),
-                        ("substeps", 0), ("L1", float("nan")), ("theta1_0", float("inf")),
+                        ("substeps", 0), ("max_substeps", 0), ("L1", float("nan")), ("theta1_0", float("inf")),
                         ("A", 0.0), ("beta", -1.0), ("zeta_s", -0.1), ("seed", -1),
                         ("noise_burst_duration", -1.0), ("noise_burst_factor", -2.0),
                         ("bias_start", float("nan")), ("tau_offset1", float("inf")),

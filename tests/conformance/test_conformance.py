@@ -157,7 +157,7 @@ DECLARED_RANGES = {
                   "window": ("1", None), "sigma_theta": ("0.0", None)},
     "FuzzyController": {"elbow": ("-1", "1"), "law": ("0", "1"), "Kp": ("0.0", None)},
     "FlexibleRobot": {"substeps": ("1", None), "seed": ("0", None), "L1": ("0.0", None),
-                      "max_step": ("0.0", None), "A": (None, None)},
+                      "max_step": ("0.0", None), "max_substeps": ("1", None), "A": (None, None)},
     "SquareTrajectory": {"side": ("0.0", None), "cx": (None, None)},
 }
 

@@ -5,6 +5,7 @@ import math
 
 import numpy as np
 import pytest
+from fmpy.fmi1 import FMICallException
 
 from flexible_robot_cosim.fmus.flexible_robot import (ArmParameters, FlexibleRobotPlant,
                                                       InitialState, IntegrationSettings,
@@ -304,3 +305,29 @@ def test_the_fmu_applies_the_offset_from_its_start(built_fmus):
     times = np.arange(301) * 1e-3
     expected = 20.0 * np.clip(times - math.ceil(OFFSET_START / 1e-3) * 1e-3, 0.0, None)
     np.testing.assert_allclose(_joint1_momentum(np.array(rows)), expected, rtol=1e-8, atol=1e-10)
+
+
+def test_a_step_longer_than_max_substeps_rk4_steps_is_refused_and_the_run_goes_on(built_fmus):
+    """h = 1e6 s would take 1e9 RK4 steps (half an hour of the importer waiting: cosim
+    check's sequences found the hang): discarded at once, naming max_substeps; the next
+    1 ms steps are those of an undisturbed run.  100 s at 1 ms, 100,000 steps, is the most."""
+    settings = IntegrationSettings()
+    assert settings.step_problem(100.0) is None
+    assert "more than max_substeps = 100000" in settings.step_problem(100.001)
+    fmu, names = built_fmus["FlexibleRobot"], ["theta1", "q2", "dq2"]
+    runs = []
+    for disturbed in (False, True):
+        with open_instance(fmu, "long_step") as instance:
+            instance.initialize()
+            rows = []
+            for k in range(5):
+                if disturbed and k == 2:
+                    with pytest.raises(FMICallException) as refused:
+                        instance.slave.doStep(k * 1e-3, 1e6)
+                    assert refused.value.status == 2  # Discard
+                    assert ("communicationStepSize = 1000000.0 s would take 1000000000 RK4 "
+                            "steps") in instance.messages(3)
+                instance.slave.doStep(k * 1e-3, 1e-3)
+                rows.append(instance.get(names))
+            runs.append(rows)
+    assert runs[1] == runs[0]

@@ -129,6 +129,9 @@ class SlaveLogic:
     ``retune_core()``
         Give the core the current values of the tunable parameters (called before the step
         that follows a change).
+    ``core_step_problem(step_size)``, optional
+        Why the core refuses a communication step of that size (None: it does not); the
+        step is then refused as a bad step size is, and the run goes on.
 
     A wrapper (later in the class's MRO) provides ``FMI`` (the function prefix of its
     messages, ``fmi2`` or ``fmi3``), ``declare_builtin_variables()`` (what its FMI version
@@ -545,6 +548,9 @@ class SlaveLogic:
             return f"the run is over: {self._ended}; {self.FMI}Reset starts a new one"
         if not (math.isfinite(step_size) and step_size > 0.0):
             return f"communicationStepSize = {step_size!r} s must be finite and > 0"
+        too_long = self.core_step_problem(step_size)
+        if too_long:
+            return too_long
         if not (math.isfinite(current_time)
                 and abs(current_time - self.time) <= TIME_TOLERANCE * max(1.0, abs(self.time))):
             return (f"currentCommunicationPoint = {current_time!r} s is not this FMU's time "
@@ -665,6 +671,10 @@ class SlaveLogic:
     @abstractmethod
     def core_step(self, current_time: float, step_size: float):
         """Advance the core by one communication step with the current inputs."""
+
+    def core_step_problem(self, step_size: float) -> str | None:
+        """Why the core refuses a communication step of ``step_size`` (none by default)."""
+        return None
 
     def retune_core(self):
         """Give the core the current values of the tunable parameters (none by default)."""

@@ -64,8 +64,9 @@ class Fmi3AsFmi2:
         return self._slave.deserializeFMUState(data)
 
 
-#: The C function each FMI 3.0 call of :class:`Fmi3AsFmi2` makes (setupExperiment makes none).
-_FMI3_FUNCTIONS = {"setReal": "SetFloat64", "getReal": "GetFloat64", "setInteger": "SetInt32",
+#: The C function each FMI 3.0 call of :class:`Fmi3AsFmi2` makes, where its name is not the
+#: FMI 2.0 one (setupExperiment makes none).
+_FMI3_FUNCTIONS = {"instantiate": "InstantiateCoSimulation", "setReal": "SetFloat64", "getReal": "GetFloat64", "setInteger": "SetInt32",
                    "getInteger": "GetInt32", "getFMUstate": "GetFMUState",
                    "setFMUstate": "SetFMUState", "freeFMUstate": "FreeFMUState",
                    "serializeFMUstate": "SerializeFMUState",
@@ -89,6 +90,8 @@ class _Journaled:
         attribute = getattr(self._slave, name)
         if not callable(attribute):
             return attribute
+        if self._version == 3 and name == "setupExperiment":
+            return attribute  # no C call: the start time waits for fmi3EnterInitializationMode
         function = function_name(self._version, name)
 
         def call(*args, **kwargs):
