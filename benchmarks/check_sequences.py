@@ -13,7 +13,7 @@ import argparse
 from pathlib import Path
 import time
 
-from flexible_robot_cosim.orchestrator.checking import CheckOptions, check_fmus
+from flexible_robot_cosim.orchestrator.checking.runner import CheckOptions, check_fmus
 from flexible_robot_cosim.orchestrator.packaging.fmu_build import COSIMULATION_MODELS
 
 

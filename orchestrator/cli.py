@@ -9,6 +9,7 @@ import sys
 import warnings
 import traceback
 
+from .checking import HANG_TIMEOUT
 from .errors import ConfigurationError, CosimError, OpenInputsWarning, StandaloneRunError
 from .packaging.fmu_build import FMI_VERSIONS, FMU_SOURCES
 
@@ -227,8 +228,8 @@ def _simulate(args) -> int:
 def _check(args) -> int:
     from tqdm import tqdm
 
-    from .checking import CheckOptions, check_fmus
     from .checking.report import markdown, write_json
+    from .checking.runner import CheckOptions, check_fmus
     from .master.standalone import parse_assignments
     _at_least_one("--jobs", args.jobs)
     if args.sequences < 0:
@@ -440,8 +441,9 @@ def make_parser() -> argparse.ArgumentParser:
                           help="random call sequences per FMU (0: none)")
     checking.add_argument("--seed", type=int, default=0, help="seed of the call sequences")
     checking.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
-                          help="start value of the probes' runs, for each FMU that has NAME; "
-                               "repeatable (default: none, the FMUs' start values)")
+                          help="start value of the contract probes' runs, for each FMU that "
+                               "has NAME; repeatable (the call sequences use the FMUs' own) "
+                               "(default: none, the FMUs' start values)")
     checking.add_argument("--inputs", type=Path, default=None, metavar="CSV",
                           help="input values of the probes' runs, one row per step (a header "
                                "of variable names; the first column, time, is not read) "
@@ -449,14 +451,14 @@ def make_parser() -> argparse.ArgumentParser:
     checking.add_argument("--python", type=Path, default=None,
                           help="the Python of the probe processes, e.g. a venv an FMU is to "
                                "run in; it needs fmpy and hypothesis (default: this one)")
-    checking.add_argument("--timeout", type=float, default=30.0, metavar="SECONDS",
+    checking.add_argument("--timeout", type=float, default=HANG_TIMEOUT, metavar="SECONDS",
                           help="a probe that gives no answer for this long is killed and its "
                                "row is 'hung'")
     checking.add_argument("--jobs", type=int, default=None,
                           help="probe processes at a time (default: one per core)")
     checking.add_argument("--only", action="append", default=[], metavar="CHECK",
-                          help="run only this row (its key, as in the JSON); repeatable "
-                               "(default: every row)")
+                          help="run only this row (its key, as in the JSON; an unknown key "
+                               "is refused with the list); repeatable (default: every row)")
     checking.set_defaults(handler=_check)
     return parser
 

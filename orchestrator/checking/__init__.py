@@ -6,9 +6,11 @@
   project (the contract under use and misuse, random call sequences);
 - :mod:`.isolation`: runs a probe in a child, a crash or a hang becoming a verdict;
 - :mod:`.crash_shrinking`: a sequence that crashed, shrunk by replays;
-- :mod:`.runner`: the rows of each FMU; :mod:`.report`: Markdown and JSON.
+- :mod:`.runner`: the rows of each FMU (:func:`.runner.check_fmus`); :mod:`.report`:
+  Markdown and JSON.
+
+Nothing is imported here: ``cosim --help`` reads the hang timeout without fmpy.
 """
 
-from .runner import CheckOptions, Row, check_fmus
-
-__all__ = ["CheckOptions", "Row", "check_fmus"]
+#: Seconds without a new journal line after which a probe is killed as hung.
+HANG_TIMEOUT = 30.0

@@ -4,14 +4,15 @@ hypothesis shrinks a sequence that breaks an invariant inside the probe; a seque
 kills the process takes hypothesis with it.  So the checker reads the sequence back from
 the dead probe's journal and shrinks it itself: delta debugging (Zeller's ddmin) over the
 calls, each candidate replayed in a fresh process (:func:`.fmu_probes.sequences.replay`),
-kept when it still crashes or hangs, within a budget of replays.
+kept when it still fails the same way (the same signal, or a hang, in the same FMI function),
+within a budget of replays.
 """
 
 from __future__ import annotations
 
 import time
 
-from .isolation import Outcome, run_probe
+from .isolation import HANG_TIMEOUT, Outcome, run_probe
 
 
 def crashed_sequence(journal: list) -> list[dict]:
@@ -21,9 +22,16 @@ def crashed_sequence(journal: list) -> list[dict]:
             if "step" in entry and entry["step"]["f"] != "freeInstance"]
 
 
-def shrink(spec: dict, calls: list[dict], python=None, hang_timeout: float = 30.0,
-           budget: int = 40, seconds: float = 300.0) -> tuple[list[dict], Outcome | None]:
-    """The smallest sub-sequence of ``calls`` found that still crashes or hangs a process.
+def _failure(outcome: Outcome) -> tuple:
+    """How a probe failed: its verdict, the signal or exit, the FMI call it was in."""
+    calls = [entry["call"] for entry in outcome.journal if "call" in entry]
+    return outcome.verdict, outcome.detail.split(" ", 1)[0], calls[-1] if calls else None
+
+
+def shrink(spec: dict, calls: list[dict], original: Outcome, python=None,
+           hang_timeout: float = HANG_TIMEOUT, budget: int = 40,
+           seconds: float = 300.0) -> tuple[list[dict], Outcome | None]:
+    """The smallest sub-sequence of ``calls`` found that fails as ``original`` did.
 
     Parameters
     ----------
@@ -31,6 +39,9 @@ def shrink(spec: dict, calls: list[dict], python=None, hang_timeout: float = 30.
         The sequences probe's spec (``fmu``, ``foreign_fmus``).
     calls : list of dict
         The sequence read back from the journal.
+    original : Outcome
+        The probe's outcome: a candidate counts when it crashes with the same signal (or
+        hangs) in the same FMI function.
     python, hang_timeout
         As for :func:`.isolation.run_probe`.
     budget : int
@@ -53,7 +64,7 @@ def shrink(spec: dict, calls: list[dict], python=None, hang_timeout: float = 30.
             return False
         replays += 1
         outcome = run_probe("replay", {**spec, "calls": candidate}, python, hang_timeout)
-        if outcome.verdict in ("crashed", "hung"):
+        if _failure(outcome) == _failure(original):
             confirmed = outcome
             return True
         return False

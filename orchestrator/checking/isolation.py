@@ -1,10 +1,12 @@
 """Each probe in a child process: a crash or a hang becomes a verdict, never a dead checker.
 
 The child is ``python -m fmu_probes`` (:mod:`.fmu_probes`) in an interpreter of the caller's
-choice, with the probes' folder as its only addition to ``sys.path``.  It writes its
-verdict to a file; it writes a journal line before every FMI call, so when it dies without
-a verdict the journal's last call is where it died, and when the journal stops growing for
-``hang_timeout`` seconds it is killed and reported as hung in that call.
+choice, in a folder of its own whose only addition to ``sys.path`` holds nothing but the
+probes (a link to them), and whose ``TMPDIR`` is that folder, so whatever it unpacks goes
+when it ends, however it ends.  It writes its verdict to a file; it writes a journal line
+before every FMI call, so when it dies without a verdict the journal's last call is where it
+died, and when the journal stops growing for ``hang_timeout`` seconds it is killed and
+reported as hung in that call.
 """
 
 from __future__ import annotations
@@ -17,14 +19,30 @@ import signal
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 
-#: The folder holding :mod:`.fmu_probes`, put on the child's ``sys.path``.
-PROBES_ROOT = Path(__file__).parent
+#: The probes' package, linked into each child's own ``sys.path`` folder.
+PROBES = Path(__file__).parent / "fmu_probes"
 JOURNAL_VARIABLE = "FMU_CHECK_JOURNAL"
 
-#: Seconds without a new journal line after which a probe is killed as hung.
-HANG_TIMEOUT = 30.0
+from . import HANG_TIMEOUT
+
+#: The probe processes running now (each its own process group), killed if the checker is
+#: interrupted or fails: a child never outlives the checker.
+_running: set[int] = set()
+_running_lock = threading.Lock()
+
+
+def kill_running_probes() -> None:
+    """Kill every probe process still running (on Ctrl-C or an error of the checker)."""
+    with _running_lock:
+        for pid in list(_running):
+            try:
+                os.killpg(pid, signal.SIGKILL)
+            except ProcessLookupError:
+                pass
+        _running.clear()
 
 
 @dataclass
@@ -43,6 +61,8 @@ class Outcome:
         The child's journal (for a crash: the calls up to it).
     seconds : float
         Wall-clock time of the process.
+    output : str
+        What the child printed, and the traceback of a failed probe.
     """
 
     verdict: str
@@ -53,13 +73,23 @@ class Outcome:
     output: str = ""
 
 
-def child_environment(journal: Path) -> dict:
-    """This process's environment with the probes on ``sys.path`` and nothing else added."""
+def child_environment(journal: Path, root: Path) -> dict:
+    """This process's environment with ``root`` (holding the probes) as the only addition to
+    ``sys.path``, ``TMPDIR`` in the child's folder and the journal's path."""
     env = {k: v for k, v in os.environ.items()
            if k not in ("PYTHONPATH", "PYTHONHOME", "PYTHONSTARTUP", "VIRTUAL_ENV")}
-    env.update(PYTHONPATH=str(PROBES_ROOT), PYTHONNOUSERSITE="1", PYTHONUNBUFFERED="1",
-               **{JOURNAL_VARIABLE: str(journal)})
+    env.update(PYTHONPATH=str(root), PYTHONNOUSERSITE="1", PYTHONUNBUFFERED="1",
+               TMPDIR=str(journal.parent), **{JOURNAL_VARIABLE: str(journal)})
     return env
+
+
+def probes_root(folder: Path) -> Path:
+    """``folder/root``, holding only a link to the probes' package."""
+    root = folder / "root"
+    root.mkdir(exist_ok=True)
+    if not (root / PROBES.name).exists():
+        (root / PROBES.name).symlink_to(PROBES, target_is_directory=True)
+    return root
 
 
 def _read_journal(path: Path) -> list:
@@ -114,26 +144,28 @@ def run_probe(probe: str, spec: dict, python=None, hang_timeout: float = HANG_TI
                    str(folder / "spec.json"), str(result)]
         started = time.monotonic()
         with open(folder / "output.txt", "wb") as output:
-            child = subprocess.Popen(command, cwd=folder, env=child_environment(journal),
-                                     stdout=output, stderr=subprocess.STDOUT,
-                                     start_new_session=True)
-            progress, hung = (started, -1), None
-            while child.poll() is None:
-                time.sleep(0.05)
-                now = time.monotonic()
-                size = journal.stat().st_size if journal.exists() else 0
-                if size != progress[1]:
-                    progress = (now, size)
-                if now - progress[0] > hang_timeout or now - started > timeout:
-                    hung = min(hang_timeout, now - started)
+            try:
+                child = subprocess.Popen(command, cwd=folder, stdout=output,
+                                         stderr=subprocess.STDOUT, start_new_session=True,
+                                         env=child_environment(journal, probes_root(folder)))
+            except OSError as error:  # a --python that is not one
+                return Outcome("crashed", f"the probe process did not start: {error}")
+            with _running_lock:
+                _running.add(child.pid)
+            try:
+                ended = _watch(child, journal, started, hang_timeout, timeout)
+            finally:
+                if child.poll() is None:
                     os.killpg(child.pid, signal.SIGKILL)
                     child.wait()
+                with _running_lock:
+                    _running.discard(child.pid)
         seconds = time.monotonic() - started
         entries = _read_journal(journal)
         text = (folder / "output.txt").read_text(encoding="utf-8", errors="replace")
-        if hung is not None:
-            return Outcome("hung", f"no answer in {hung:.0f} s {last_call(entries)}",
-                           journal=entries, seconds=seconds, output=text)
+        if ended is not None:
+            return Outcome("hung", f"{ended} {last_call(entries)}", journal=entries,
+                           seconds=seconds, output=text)
         if result.exists():
             verdict = json.loads(result.read_text(encoding="utf-8"))
             return Outcome(verdict["verdict"], verdict.get("detail", ""), verdict.get("data", {}),
@@ -144,3 +176,25 @@ def run_probe(probe: str, spec: dict, python=None, hang_timeout: float = HANG_TI
         tail = next((line for line in reversed(text.strip().splitlines()) if line.strip()), "")
         return Outcome("crashed", f"{how} {last_call(entries)}" + (f": {tail}" if tail else ""),
                        journal=entries, seconds=seconds, output=text)
+
+
+def _watch(child, journal: Path, started: float, hang_timeout: float, timeout: float):
+    """Wait for ``child``; kill it when its journal stops growing for ``hang_timeout`` s or it
+    runs past ``timeout`` s.  None when it ended by itself, else what ended it."""
+    progress = (started, -1)
+    while child.poll() is None:
+        time.sleep(0.05)
+        now = time.monotonic()
+        size = journal.stat().st_size if journal.exists() else 0
+        if size != progress[1]:
+            progress = (now, size)
+        if now - progress[0] > hang_timeout:
+            ended = f"no answer in {hang_timeout:.0f} s"
+        elif now - started > timeout:
+            ended = f"not done in {timeout:.0f} s (still answering)"
+        else:
+            continue
+        os.killpg(child.pid, signal.SIGKILL)
+        child.wait()
+        return ended
+    return None

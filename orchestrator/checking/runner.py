@@ -2,8 +2,9 @@
 
 from __future__ import annotations
 
-from concurrent.futures import ThreadPoolExecutor
+from concurrent.futures import ThreadPoolExecutor, as_completed
 from dataclasses import asdict, dataclass, field
+import math
 import os
 from pathlib import Path
 import time
@@ -14,7 +15,7 @@ from . import static
 from .crash_shrinking import crashed_sequence, shrink
 from .fmu_probes.calls import describe
 from .fmu_probes.contract import PROBES
-from .isolation import HANG_TIMEOUT, run_probe
+from .isolation import HANG_TIMEOUT, kill_running_probes, run_probe
 
 #: Verdicts under which a row holds (``n/a``: the FMU declares nothing the row could check).
 PASSING = ("holds", "n/a")
@@ -40,6 +41,8 @@ class Row:
         What the probe saw (see each probe's docstring).
     seconds : float
         Time taken [s].
+    output : str
+        For a row that does not hold: what the probe process printed, its traceback.
     """
 
     fmu: str
@@ -49,13 +52,25 @@ class Row:
     detail: str = ""
     data: dict = field(default_factory=dict)
     seconds: float = 0.0
+    output: str = ""
 
     @property
     def passed(self) -> bool:
         return self.verdict in PASSING
 
     def as_json(self) -> dict:
-        return {**asdict(self), "passed": self.passed}
+        """The row as JSON data (a non-finite number as the string ``"nan"``, ``"inf"``, ``"-inf"``)."""
+        return _finite_json({**asdict(self), "passed": self.passed})
+
+
+def _finite_json(value):
+    if isinstance(value, float) and not math.isfinite(value):
+        return "nan" if value != value else ("inf" if value > 0 else "-inf")
+    if isinstance(value, dict):
+        return {k: _finite_json(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_finite_json(v) for v in value]
+    return value
 
 
 @dataclass(frozen=True)
@@ -92,6 +107,15 @@ class CheckOptions:
     checks: tuple | None = None
 
 
+#: The key of the call sequences' row.
+SEQUENCES = "sequences"
+
+
+def check_names() -> list[str]:
+    """The keys of every row, in table order (what ``--only`` takes)."""
+    return [*static.CHECKS, *PROBES, SEQUENCES]
+
+
 def _wanted(options, name):
     return options.checks is None or name in options.checks
 
@@ -120,25 +144,34 @@ def _spec(fmu, description, options):
 def _probe_row(fmu, name, title, spec, options):
     outcome = run_probe(name, spec, options.python, options.hang_timeout)
     return Row(str(fmu), name, title, outcome.verdict, outcome.detail, outcome.data,
-               outcome.seconds)
+               outcome.seconds, "" if outcome.verdict in PASSING else outcome.output)
 
 
 def _sequence_row(fmu, spec, options):
     title = f"{options.sequences} random call sequences (seed {options.seed})"
     spec = {**spec, "count": options.sequences, "seed": options.seed}
-    outcome = run_probe("sequences", spec, options.python, options.hang_timeout)
-    row = Row(str(fmu), "sequences", title, outcome.verdict, outcome.detail, outcome.data,
-              outcome.seconds)
+    outcome = run_probe(SEQUENCES, spec, options.python, options.hang_timeout)
+    row = Row(str(fmu), SEQUENCES, title, outcome.verdict, outcome.detail, outcome.data,
+              outcome.seconds, "" if outcome.verdict in PASSING else outcome.output)
     if outcome.verdict in ("crashed", "hung"):
         number = max((e["sequence"] for e in outcome.journal if "sequence" in e), default=0)
-        calls, replayed = shrink(spec, crashed_sequence(outcome.journal), options.python,
-                                 options.hang_timeout)
+        calls, replayed = shrink(spec, crashed_sequence(outcome.journal), outcome,
+                                 options.python, options.hang_timeout)
         how = replayed.detail if replayed else outcome.detail + " (not reproduced in a replay)"
         row.detail = (f"{how}, in sequence {number}; minimal sequence ({len(calls)} calls): "
                       + ", ".join(map(describe, calls)))
         row.data = {"sequence": calls}
         row.seconds = outcome.seconds + (replayed.seconds if replayed else 0.0)
     return row
+
+
+def _guarded(make, fmu, name, title, *arguments):
+    """``make(...)``'s row, or a row naming the checker's own failure (never an exception)."""
+    try:
+        return make(*arguments)
+    except Exception as error:
+        return Row(str(fmu), name, title, "crashed", f"the checker failed: "
+                   f"{type(error).__name__}: {error}")
 
 
 def check_fmus(fmus, options: CheckOptions = CheckOptions(), progress=None) -> list[Row]:
@@ -167,33 +200,61 @@ def check_fmus(fmus, options: CheckOptions = CheckOptions(), progress=None) -> l
     for fmu in fmus:
         if not fmu.is_file():
             raise ValueError(f"{fmu}: no such FMU")
-    jobs, ordered = [], []
-    with ThreadPoolExecutor(max_workers=max(options.jobs, 1)) as pool:
-        for fmu in fmus:
-            rows = _static_rows(fmu, options)
-            for row in rows:
+    unknown = sorted(set(options.checks or ()) - set(check_names()))
+    if unknown:
+        raise ValueError(f"no check {', '.join(unknown)}; the checks: {', '.join(check_names())}")
+    tables, loadable = [], []
+    for fmu in fmus:
+        rows = _static_rows(fmu, options)
+        problem = _not_probed(fmu)
+        if problem is not None:
+            rows.append(problem)
+        else:
+            loadable.append(fmu)
+        tables.append(rows)
+    done = [row for rows in tables for row in rows]
+    try:
+        with ThreadPoolExecutor(max_workers=max(options.jobs, 1)) as pool:
+            futures = {}
+            for fmu, rows in zip(fmus, tables):
+                if fmu not in loadable:
+                    continue
+                spec = _spec(fmu, fmpy.read_model_description(str(fmu)), options)
+                for name, (_, title) in PROBES.items():
+                    if _wanted(options, name):
+                        futures[pool.submit(_guarded, _probe_row, fmu, name, title, fmu, name,
+                                            title, spec, options)] = (rows, len(rows))
+                        rows.append(None)
+                if options.sequences and _wanted(options, SEQUENCES):
+                    others = [str(f.resolve()) for f in loadable if f != fmu]
+                    title = f"{options.sequences} random call sequences"
+                    futures[pool.submit(_guarded, _sequence_row, fmu, SEQUENCES, title, fmu,
+                                        {**spec, "foreign_fmus": others}, options)] = (
+                        rows, len(rows))
+                    rows.append(None)
+            for row in done:
                 progress and progress(row)
-            ordered.append(rows)
-            try:
-                description = fmpy.read_model_description(str(fmu))
-            except Exception as error:
-                ordered.append([Row(str(fmu), "model_description", "the model description is read",
-                                    "fails", f"{type(error).__name__}: {error}")])
-                continue
-            if description.coSimulation is None:
-                ordered.append([Row(str(fmu), "co_simulation", "a co-simulation interface",
-                                    "fails", "the FMU has no co-simulation interface")])
-                continue
-            spec = _spec(fmu, description, options)
-            futures = [pool.submit(_probe_row, fmu, name, title, spec, options)
-                       for name, (_, title) in PROBES.items() if _wanted(options, name)]
-            if options.sequences and _wanted(options, "sequences"):
-                others = [str(f.resolve()) for f in fmus if f != fmu]
-                futures.append(pool.submit(_sequence_row, fmu, {**spec, "foreign_fmus": others},
-                                           options))
-            if progress:
-                for future in futures:
-                    future.add_done_callback(lambda done: progress(done.result()))
-            jobs.append(futures)
-            ordered.append(futures)
-    return [row if isinstance(row, Row) else row.result() for rows in ordered for row in rows]
+            for future in as_completed(futures):
+                rows, index = futures[future]
+                rows[index] = future.result()
+                progress and progress(rows[index])
+    except BaseException:  # Ctrl-C or a bug: no probe process outlives the checker
+        kill_running_probes()
+        raise
+    return [row for rows in tables for row in rows]
+
+
+def _not_probed(fmu) -> Row | None:
+    """The row that says why ``fmu`` cannot be probed (None: it can)."""
+    try:
+        description = fmpy.read_model_description(str(fmu))
+    except Exception as error:  # not a zip, no modelDescription.xml, not XML
+        return Row(str(fmu), "model_description", "the model description is read", "fails",
+                   f"{type(error).__name__}: {error}")
+    if not description.fmiVersion.startswith(("2.", "3.")):
+        return Row(str(fmu), "fmi_version", "FMI 2.0 or 3.0", "fails",
+                   f"fmiVersion {description.fmiVersion!r}: the probes drive FMI 2.0 and 3.0")
+    if description.coSimulation is None:
+        return Row(str(fmu), "co_simulation", "a co-simulation interface", "fails",
+                   "the FMU has no co-simulation interface")
+    return None

@@ -18,7 +18,7 @@ from pathlib import Path
 import fmpy
 import pytest
 
-from flexible_robot_cosim.orchestrator.checking.isolation import PROBES_ROOT, child_environment
+from flexible_robot_cosim.orchestrator.checking.isolation import child_environment, probes_root
 from flexible_robot_cosim.orchestrator.packaging.fmu_build import ENTRY_SUFFIX, bundled_package
 
 PROJECT_NAMES = ("flexible_robot_cosim", "fmus", "orchestrator")
@@ -59,14 +59,16 @@ def _with_do_step(fmu: Path, destination: Path, body: str) -> Path:
                       lambda name, data: data + mutant.encode() if name == entry else data)
 
 
-def test_the_probes_run_where_nothing_of_the_project_is_importable(clean_room):
-    """The probe processes' sys.path in the clean room: the probes' folder adds fmu_probes,
-    nothing that could stand in for an FMU's bundled code."""
+def test_the_probes_run_where_nothing_of_the_project_is_importable(clean_room, tmp_path):
+    """The probe processes' sys.path in the clean room: fmu_probes and nothing else that
+    could stand in for an FMU's bundled code, or for the checker itself."""
+    names = (*PROJECT_NAMES, "runner", "isolation", "static")
     probe = ("import importlib.util, json; print(json.dumps([n for n in %r "
              "if importlib.util.find_spec(n)] + [importlib.util.find_spec('fmu_probes') is None]))"
-             % (PROJECT_NAMES,))
+             % (names,))
     done = subprocess.run([str(clean_room.python), "-c", probe], capture_output=True, text=True,
-                          env=child_environment(PROBES_ROOT / "unused"), cwd=PROBES_ROOT.parent)
+                          env=child_environment(tmp_path / "journal", probes_root(tmp_path)),
+                          cwd=tmp_path)
     assert done.returncode == 0, done.stderr
     assert json.loads(done.stdout) == [False]
 
@@ -139,7 +141,7 @@ def test_a_crash_in_a_call_sequence_is_a_row_with_its_minimal_sequence(built_fmu
     row = rows["sequences"]
     assert row["verdict"] == "crashed" and row["detail"].startswith("SIGSEGV in fmi2DoStep"), row
     [call] = row["data"]["sequence"]
-    assert call["f"] == "doStep" and call["h"] != call["h"], call
+    assert call["f"] == "doStep" and call["h"] == "nan", call  # JSON has no NaN: a string
 
 
 @pytest.mark.slow

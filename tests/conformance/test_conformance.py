@@ -21,7 +21,8 @@ from lxml import etree
 
 from flexible_robot_cosim.orchestrator.packaging.fmu_build import (
     COSIMULATION_MODELS, ENTRY_SUFFIX, FMU_SOURCES, build_fmu, bundled_package, fmus_folder)
-from flexible_robot_cosim.orchestrator.checking import CheckOptions, check_fmus, static
+from flexible_robot_cosim.orchestrator.checking import static
+from flexible_robot_cosim.orchestrator.checking.runner import CheckOptions, check_fmus
 from flexible_robot_cosim.orchestrator.checking.fmu_probes.contract import PROBES
 from flexible_robot_cosim.orchestrator.packaging.fmu_docs import variable_table
 from flexible_robot_cosim.orchestrator.checking.fmu_probes.driving import read_csv
@@ -81,7 +82,10 @@ def check_row(fmu, check, clean_room, **options):
 
 
 def assert_holds(row):
-    assert row.verdict == "holds", f"{row.check}: {row.verdict}: {row.detail}"
+    """The row holds, and with none of the notes the standard allows but our FMUs never give:
+    a refusal that names no variable, a value outside the declared range taken."""
+    assert row.verdict == "holds", f"{row.check}: {row.verdict}: {row.detail}\n{row.output}"
+    assert not row.data.get("unnamed") and not row.data.get("range_not_checked"), row.detail
 
 
 @pytest.mark.parametrize("check", list(static.CHECKS))

@@ -42,8 +42,9 @@ def main(argv) -> dict:
 
 if __name__ == "__main__":
     verdict = main(sys.argv)
-    with open(sys.argv[3], "w", encoding="utf-8") as stream:
+    with open(sys.argv[3] + ".part", "w", encoding="utf-8") as stream:
         json.dump(verdict, stream)
+    os.replace(sys.argv[3] + ".part", sys.argv[3])  # whole, or not there
     instance.remove_extracted()
     sys.stdout.flush()
     sys.stderr.flush()

@@ -16,8 +16,9 @@ import math
 from fmpy.fmi1 import FMICallException
 
 from . import journal
-from .instance import (HANDLED_TYPES, INTEGER_TYPES, REAL_TYPES, STATUS_DISCARD, STATUS_FATAL,
-                       STATUS_NAMES, Instance)
+from .driving import experiment
+from .instance import (INTEGER_TYPES, REAL_TYPES, STATUS_DISCARD, STATUS_FATAL, STATUS_NAMES,
+                       Instance, handled)
 
 #: The types of the getters and setters, and their FMI 2.0 names.
 TYPES = {"Real": REAL_TYPES, "Integer": INTEGER_TYPES, "Boolean": ("Boolean",)}
@@ -57,9 +58,7 @@ class Executor:
 
     def __init__(self, fmu, fresh_state=None, foreign_states=()):
         self.instance = Instance(fmu, "sequence")
-        description = self.instance.description
-        self.start_time = float((description.defaultExperiment
-                                 and description.defaultExperiment.startTime) or 0.0)
+        self.start_time, self.step = experiment(self.instance.description)
         self.now = self.start_time
         self.states, self.made = [], []
         self.fresh_state, self.foreign_states = fresh_state, list(foreign_states)
@@ -149,10 +148,10 @@ class Executor:
 def value_references(description):
     """``{"Real" | "Integer" | "Boolean": the references of that type}``, and references no
     variable has (above the largest, and the largest 32-bit one)."""
-    variables = [v for v in description.modelVariables if v.type in HANDLED_TYPES]
+    variables = [v for v in description.modelVariables if handled(v)]
     by_type = {name: [v.valueReference for v in variables if v.type in types]
                for name, types in TYPES.items()}
-    largest = max(v.valueReference for v in description.modelVariables)
+    largest = max((v.valueReference for v in description.modelVariables), default=0)
     return by_type, [largest + 1, largest + 1000, 2 ** 32 - 1]
 
 

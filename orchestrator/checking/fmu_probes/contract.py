@@ -7,7 +7,12 @@ declares nothing the probe could check.  It returns a short detail and, for a ca
 knows more of the FMU (the project's suite), data: what it saw.  A refused misuse must be
 refused as the standard lets an FMU refuse it (a status above Warning, or an error logged),
 leave a message in the log and change nothing: the run goes on bit-identical to an
-undisturbed one.
+undisturbed one.  Two things the standard leaves open are reported in ``data`` and the
+detail, not failed: whether a refusal's message names the variable (``unnamed``), whether a
+value outside the declared range is refused (``range_not_checked``).  After a call that
+returned Error, FMI allows only reset, a state restore or freeInstance, so a run in which
+the FMU refused with Error is not compared; a probe of runs compared bit for bit is ``n/a``
+on an FMU whose two undisturbed runs differ.
 """
 
 from __future__ import annotations
@@ -18,6 +23,7 @@ import fmpy
 import numpy as np
 from fmpy.fmi1 import FMICallException
 
+from . import journal
 from .driving import Drive, NotApplicable, finite, messages_since, refused, start_value
 from .instance import INTEGER_TYPES, REAL_TYPES, STATUS_WARNING, open_instance
 
@@ -26,21 +32,52 @@ MISUSE_AT, RUN_STEPS = 7, 20
 
 
 def _undisturbed(drive, steps, start_values=None):
-    with open_instance(drive.fmu, "undisturbed") as instance:
-        drive.initialize(instance, start_values)
-        return drive.run(instance, steps)
+    """The outputs of an undisturbed run; ``n/a`` when two such runs differ (an FMU that
+    seeds itself from the clock cannot be compared bit for bit)."""
+    runs = []
+    for _ in range(2):
+        with open_instance(drive.fmu, "undisturbed") as instance:
+            drive.initialize(instance, start_values)
+            runs.append(drive.run(instance, steps))
+    if not np.array_equal(*runs, equal_nan=True):
+        raise NotApplicable("two undisturbed runs differ: the FMU is not deterministic")
+    return runs[0]
 
 
-def _assert_unchanged(rows, expected, what):
-    assert np.array_equal(rows, expected, equal_nan=True), (
-        f"the run changed after {what}: first different row "
-        f"{int(np.argmax(np.any(rows != expected, axis=1)))}")
+def _assert_unchanged(rows, expected, what, instance=None) -> str:
+    """Assert that ``rows`` equal ``expected`` bit for bit; or, where ``instance`` returned
+    Error, leave them (the standard allows nothing but reset, restore or free) and say so."""
+    if instance is not None and instance.returned_error():
+        return "; the run after the refusals not compared (the FMU returned Error)"
+    same = (rows == expected) | (np.isnan(rows) & np.isnan(expected))
+    assert same.all(), (f"the run changed after {what}: first different row "
+                        f"{int(np.argmin(same.all(axis=1)))}")
+    return ""
+
+
+def _names(messages, variable) -> bool:
+    """Whether ``messages`` name ``variable``: its name, its name in the component it comes
+    from (``side`` for a container's ``trajectory.side``) or its value reference."""
+    return any(name in messages for name in (variable.name, variable.name.rsplit(".", 1)[-1],
+                                             f"value reference {variable.valueReference}",
+                                             str(variable.valueReference)))
+
+
+def _noted(detail, data):
+    """``detail`` with what ``data`` notes (refusals that name nothing, ranges not checked)."""
+    notes = [f"{len(data[key])} {text}: {', '.join(data[key][:5])}"
+             for key, text in (("unnamed", "refusals name no variable"),
+                               ("range_not_checked", "values outside the range taken"))
+             if data.get(key)]
+    return "; ".join([detail, *notes])
 
 
 def life_cycle(spec):
     """Instantiate, set up, initialise, step (100 steps with the inputs), terminate, free:
     every call OK (no status or message above Warning), the outputs finite."""
     drive = Drive(spec)
+    if not drive.outputs:
+        raise NotApplicable("no output of a type the probes read")
     with open_instance(drive.fmu, "life_cycle") as instance:
         drive.initialize(instance)
         rows = drive.run(instance, 100)
@@ -55,9 +92,14 @@ def simulate_with_fmpy(spec):
     every output finite."""
     drive = Drive(spec)
     stop = drive.start_time + 100 * drive.step
+    def step_finished(time, recorder):  # fmpy's own FMI calls: a journal line per step
+        journal.write({"call": f"fmpy.simulate_fmu's step to t = {time!r}"})
+        return True
+
     result = fmpy.simulate_fmu(drive.fmu, start_time=drive.start_time, stop_time=stop,
                                step_size=drive.step, output_interval=drive.step,
-                               start_values=drive.start_values, output=drive.outputs)
+                               start_values=drive.start_values, output=drive.outputs,
+                               step_finished=step_finished)
     assert len(result) == 101, f"{len(result)} rows for 101 points"
     bad = [name for name in drive.outputs if not np.all(np.isfinite(result[name]))]
     assert not bad, f"non-finite {', '.join(bad)}"
@@ -99,9 +141,10 @@ def life_cycle_misuse(spec):
         instance.slave.setupExperiment(startTime=t)
         instance.slave.enterInitializationMode()
         refused(instance, lambda: instance.slave.doStep(t, h), "a step in initialisation mode")
-        instance.set(drive.start_values)
-        instance.slave.exitInitializationMode()
-        drive.run(instance, 2)  # the instance is still fine
+        if not instance.returned_error():  # after Error, what follows is the FMU's business
+            instance.set(drive.start_values)
+            instance.slave.exitInitializationMode()
+            drive.run(instance, 2)  # the instance is still fine
     with open_instance(drive.fmu, "late") as instance:
         drive.initialize(instance)
         drive.run(instance, 3)
@@ -131,8 +174,8 @@ def step_arguments(spec):
     with open_instance(drive.fmu, "bad_step") as instance:
         drive.initialize(instance)
         rows = drive.run(instance, RUN_STEPS, misuse=misuse)
-    _assert_unchanged(rows, expected, "the refused steps")
-    return {"detail": "8 steps refused, each logged; the run unchanged"}
+    note = _assert_unchanged(rows, expected, "the refused steps", instance)
+    return {"detail": "8 steps refused, each logged" + (note or "; the run unchanged")}
 
 
 def setters_on_outputs_and_unknown_references(spec):
@@ -142,11 +185,20 @@ def setters_on_outputs_and_unknown_references(spec):
     drive = Drive(spec)
     expected = _undisturbed(drive, RUN_STEPS)
     variables = drive.description.modelVariables
-    unknown = max(v.valueReference for v in variables) + 100
-    real_outputs = [v for v in variables if v.causality == "output" and v.type in REAL_TYPES]
-    real = next((v for v in variables if v.type in REAL_TYPES and v.causality != "output"),
+    unknown = drive.unknown_reference
+    real_outputs = [v for v in drive.variables if v.causality == "output" and v.type in REAL_TYPES]
+    # FMI 2.0 numbers value references per type: a reference is "of another type" only where
+    # no variable of the type asked has it.
+    references = {kind: {v.valueReference for v in variables if v.type in kinds}
+                  for kind, kinds in (("Real", REAL_TYPES), ("Integer", (*INTEGER_TYPES,
+                                                                         "Enumeration")),
+                                      ("Boolean", ("Boolean",)))}
+    real = next((v for v in drive.variables if v.type in REAL_TYPES and v.causality != "output"
+                 and v.valueReference not in references["Integer"] | references["Boolean"]),
                 None)
-    integer = next((v for v in variables if v.type in INTEGER_TYPES), None)
+    integer = next((v for v in drive.variables if v.type in INTEGER_TYPES
+                    and v.valueReference not in references["Real"]), None)
+    unnamed = []
 
     def misuse(instance, k):
         if k != MISUSE_AT:
@@ -156,11 +208,13 @@ def setters_on_outputs_and_unknown_references(spec):
             output = real_outputs[0]
             messages = refused(instance, lambda: slave.setReal([output.valueReference], [123.0]),
                                f"a set of the output {output.name}")
-            assert _names(messages, output), f"the refusal does not name {output.name}: {messages}"
+            if not _names(messages, output):
+                unnamed.append(output.name)
         for what, call in (("a read of", lambda: slave.getReal([unknown])),
                            ("a write of", lambda: slave.setReal([unknown], [1.0]))):
             messages = refused(instance, call, f"{what} the unknown value reference {unknown}")
-            assert str(unknown) in messages, messages
+            if str(unknown) not in messages:
+                unnamed.append(f"value reference {unknown}")
         if real is not None:
             for what, call in (("getInteger", lambda: slave.getInteger([real.valueReference])),
                                ("setInteger", lambda: slave.setInteger([real.valueReference], [1])),
@@ -171,12 +225,15 @@ def setters_on_outputs_and_unknown_references(spec):
             refused(instance, lambda: slave.getReal([integer.valueReference]),
                     f"getReal on the {integer.type} {integer.name}")
 
+    notes = set()
     for name in ("first", "second", "third"):
         with open_instance(drive.fmu, name) as instance:
             drive.initialize(instance)
             rows = drive.run(instance, RUN_STEPS, misuse=misuse)
-        _assert_unchanged(rows, expected, "the refused calls")
-    return {"detail": "each call refused and logged, in 3 instances; the runs unchanged"}
+        notes.add(_assert_unchanged(rows, expected, "the refused calls", instance))
+    data = {"unnamed": sorted(set(unnamed))}
+    return {"detail": _noted("each call refused and logged, in 3 instances"
+                             + (max(notes) or "; the runs unchanged"), data), "data": data}
 
 
 def _other_value(variable):
@@ -197,13 +254,6 @@ def _other_value(variable):
     return other
 
 
-def _names(messages, variable) -> bool:
-    """Whether ``messages`` name ``variable``: its name, its name in the component it comes
-    from (``side`` for a container's ``trajectory.side``) or its value reference."""
-    return any(name in messages for name in (variable.name, variable.name.rsplit(".", 1)[-1],
-                                             f"value reference {variable.valueReference}"))
-
-
 def fixed_parameters(spec):
     """Every fixed parameter, set after initialisation to its own value and to another:
     refused with an error naming it, its value kept, the run unchanged."""
@@ -212,6 +262,7 @@ def fixed_parameters(spec):
     if not fixed:
         raise NotApplicable("no fixed parameter")
     expected = _undisturbed(drive, RUN_STEPS)
+    unnamed = []
 
     def misuse(instance, k):
         if k != MISUSE_AT:
@@ -221,40 +272,36 @@ def fixed_parameters(spec):
             for value in (before[0], _other_value(variable)):
                 messages = refused(instance, lambda: instance.set({variable.name: value}),
                                    f"a set of the fixed parameter {variable.name} = {value!r}")
-                assert _names(messages, variable), (
-                    f"the refusal of {variable.name} does not name it: {messages}")
+                if not _names(messages, variable):
+                    unnamed.append(variable.name)
                 assert instance.read([variable.name]) == before, (
                     f"the fixed parameter {variable.name} took {value!r}")
 
     with open_instance(drive.fmu, "fixed") as instance:
         drive.initialize(instance)
         rows = drive.run(instance, RUN_STEPS, misuse=misuse)
-    _assert_unchanged(rows, expected, "the refused sets")
-    return {"detail": f"{len(fixed)} fixed parameters refused"}
+    note = _assert_unchanged(rows, expected, "the refused sets", instance)
+    data = {"unnamed": sorted(set(unnamed))}
+    return {"detail": _noted(f"{len(fixed)} fixed parameters refused" + note, data),
+            "data": data}
 
 
 def tunable_parameters(spec):
     """Every tunable parameter, set in step mode to another value within its range: taken
-    (no error, read back), nothing before the set changed; a value outside its declared
-    range refused with the old value kept.  ``data`` names those whose change moved no
-    output within 20 steps (with these start values)."""
+    (no error, read back), nothing before the next step changed.  A value below a declared
+    minimum, in another instance: refused with the old value kept, or (which the standard
+    allows) taken, which ``range_not_checked`` notes.  ``without_effect`` names those whose
+    change moved no output within 40 steps (with these start values and inputs)."""
     drive = Drive(spec)
     tunable = [v for v in drive.parameters if v.variability == "tunable"]
     if not tunable:
         raise NotApplicable("no tunable parameter")
     expected = _undisturbed(drive, 3 * RUN_STEPS)
-    without_effect = []
+    without_effect, range_not_checked = [], []
     for variable in tunable:
         with open_instance(drive.fmu, "tuned") as instance:
             drive.initialize(instance)
             rows = drive.run(instance, RUN_STEPS)
-            before = instance.read([variable.name])
-            outside = (None if variable.min is None else float(variable.min) - 1.0 - abs(float(variable.min)))
-            if outside is not None and variable.type in REAL_TYPES:
-                refused(instance, lambda: instance.set({variable.name: outside}),
-                        f"{variable.name} = {outside!r}, below its minimum {variable.min}")
-                assert instance.read([variable.name]) == before, (
-                    f"{variable.name} took {outside!r}, below its minimum")
             new = _other_value(variable)
             count = len(instance.log)
             instance.set({variable.name: new})
@@ -262,13 +309,28 @@ def tunable_parameters(spec):
                 f"{variable.name} = {new!r} refused: {messages_since(instance, count)}")
             assert instance.read([variable.name]) == [new], f"{variable.name} did not take {new!r}"
             rows = np.vstack([rows, drive.run(instance, 2 * RUN_STEPS, start=RUN_STEPS)])
-        _assert_unchanged(rows[:RUN_STEPS + 1], expected[:RUN_STEPS + 1],
+        _assert_unchanged(rows[:RUN_STEPS], expected[:RUN_STEPS],
                           f"a set of {variable.name}, before the next step")
         if np.array_equal(rows, expected, equal_nan=True):
             without_effect.append(variable.name)
-    return {"detail": f"{len(tunable)} tunable parameters" +
-            (f"; no effect seen of {', '.join(without_effect)}" if without_effect else ""),
-            "data": {"without_effect": without_effect}}
+        if variable.min is not None and variable.type in REAL_TYPES:
+            outside = float(variable.min) - 1.0 - abs(float(variable.min))
+            with open_instance(drive.fmu, "outside") as instance:
+                drive.initialize(instance)
+                drive.run(instance, 2)
+                before = instance.read([variable.name])
+                try:
+                    refused(instance, lambda: instance.set({variable.name: outside}),
+                            f"{variable.name} = {outside!r}, below its minimum {variable.min}")
+                except AssertionError:
+                    range_not_checked.append(variable.name)
+                else:
+                    assert instance.read([variable.name]) == before, (
+                        f"{variable.name} took {outside!r}, below its minimum, and said it refused")
+    data = {"without_effect": without_effect, "range_not_checked": range_not_checked}
+    detail = f"{len(tunable)} tunable parameters taken" + (
+        f"; no effect seen of {', '.join(without_effect)}" if without_effect else "")
+    return {"detail": _noted(detail, data), "data": data}
 
 
 def fmu_state(spec):
@@ -320,7 +382,7 @@ def instance_name_with_directives(spec):
     passes its text as one makes a formatting importer (fmpy's own logger) read arguments
     that are not there."""
     drive = Drive(spec)
-    unknown = max(v.valueReference for v in drive.description.modelVariables) + 100
+    unknown = drive.unknown_reference
     with open_instance(drive.fmu, DIRECTIVES_NAME) as instance:
         drive.initialize(instance)
         try:
@@ -340,13 +402,20 @@ def instance_name_with_directives(spec):
 PERTURBATIONS = (0.05, 1.0)
 
 
+def _within(variable, value):
+    """``value`` clamped to the variable's declared range."""
+    if variable.max is not None:
+        value = min(value, float(variable.max))
+    return value if variable.min is None else max(value, float(variable.min))
+
+
 def output_dependencies(spec):
     """Each output moves at the same instant only with the inputs it declares as its
     dependencies: each Real input perturbed alone at three points of the run by 5 % and
     100 % of (1 + |value|).  ``data`` holds what moved what (a declaration may name more)."""
     drive = Drive(spec)
-    types = {v.name: v.type for v in drive.variables}
-    real_inputs = [name for name in drive.inputs if types[name] in REAL_TYPES]
+    by_name = {v.name: v for v in drive.variables}
+    real_inputs = [name for name in drive.inputs if by_name[name].type in REAL_TYPES]
     if not real_inputs:
         raise NotApplicable("no Real input")
     observed = {name: set() for name in drive.outputs}
@@ -366,7 +435,8 @@ def output_dependencies(spec):
             reference = instance.read(drive.outputs)
             for name in real_inputs:
                 for size in PERTURBATIONS:
-                    instance.set({name: base[name] + size * (1.0 + abs(base[name]))})
+                    instance.set({name: _within(by_name[name],
+                                                base[name] + size * (1.0 + abs(base[name])))})
                     moved = instance.read(drive.outputs)
                     for output, before, after in zip(drive.outputs, reference, moved):
                         if after != before and not (after != after and before != before):
@@ -392,6 +462,8 @@ def variable_step_sizes(spec):
     drive = Drive(spec)
     if not drive.description.coSimulation.canHandleVariableCommunicationStepSize:
         raise NotApplicable("canHandleVariableCommunicationStepSize is not declared")
+    if not drive.outputs:
+        raise NotApplicable("no output of a type the probes read")
     duration = 2000 * drive.step
     final = {}
     for factor in (1, 10, 100):

@@ -2,8 +2,8 @@
 
 The inputs of step k are row k of an input table (``inputs_csv``: a header of variable names,
 a first column of times that is not read) or, without one, each input's start value (0 or
-false where none is declared); the communication step is the probe's ``step``, else the
-default experiment's, else 1 ms; start values of the run are ``start_values``.
+false where none is declared); the communication step is the default experiment's, else
+1 ms; start values of the run are ``start_values``.
 """
 
 from __future__ import annotations
@@ -13,7 +13,7 @@ import math
 import numpy as np
 from fmpy.fmi1 import FMICallException
 
-from .instance import (HANDLED_TYPES, INTEGER_TYPES, STATUS_ERROR, description_and_folder)
+from .instance import INTEGER_TYPES, STATUS_ERROR, description_and_folder, handled
 
 
 class NotApplicable(Exception):
@@ -29,6 +29,21 @@ def start_value(variable):
     return int(variable.start) if variable.type in INTEGER_TYPES else float(variable.start)
 
 
+def experiment(description) -> tuple[float, float]:
+    """The start time and communication step of the default experiment (0 and 1 ms where
+    it declares none)."""
+    declared = description.defaultExperiment
+    start = (declared and declared.startTime) or 0.0
+    return float(start), float((declared and declared.stepSize) or 1e-3)
+
+
+def as_type(variable, value):
+    """``value`` as the variable's setter takes it (an int, a bool or a float)."""
+    if variable.type == "Boolean":
+        return bool(value)
+    return int(value) if variable.type in INTEGER_TYPES else float(value)
+
+
 def read_csv(path):
     """Header names and the float table of a CSV with a header line."""
     with open(path, encoding="utf-8") as stream:
@@ -42,22 +57,22 @@ class Drive:
     Parameters
     ----------
     spec : dict
-        ``fmu`` the FMU's path; optional ``start_values`` (name: value), ``inputs_csv``,
-        ``step`` [s].
+        ``fmu`` the FMU's path; optional ``start_values`` (name: value), ``inputs_csv``.
     """
 
     def __init__(self, spec: dict):
         self.fmu = spec["fmu"]
         self.description, _ = description_and_folder(self.fmu)
-        variables = [v for v in self.description.modelVariables if v.type in HANDLED_TYPES]
+        variables = [v for v in self.description.modelVariables if handled(v)]
         self.variables = variables
         self.inputs = [v.name for v in variables if v.causality == "input"]
         self.outputs = [v.name for v in variables if v.causality == "output"]
         self.parameters = [v for v in variables if v.causality == "parameter"]
-        experiment = self.description.defaultExperiment
-        self.step = float(spec.get("step") or (experiment and experiment.stepSize) or 1e-3)
-        self.start_time = float((experiment and experiment.startTime) or 0.0)
+        self.start_time, self.step = experiment(self.description)
         self.start_values = dict(spec.get("start_values") or {})
+        #: A value reference no variable has.
+        self.unknown_reference = max((v.valueReference for v in
+                                      self.description.modelVariables), default=-1) + 100
         self._table = None
         if spec.get("inputs_csv"):
             header, table = read_csv(spec["inputs_csv"])
@@ -65,15 +80,15 @@ class Drive:
             if missing:
                 raise ValueError(f"{spec['inputs_csv']} has no column {', '.join(missing)}")
             self._table = table[:, [header.index(name) for name in self.inputs]]
-        by_name = {v.name: v for v in variables}
-        self._constant = {name: start_value(by_name[name]) for name in self.inputs}
+        self._by_name = {v.name: v for v in variables}
+        self._constant = {name: start_value(self._by_name[name]) for name in self.inputs}
 
     def inputs_at(self, k: int) -> dict:
         """The input values of step ``k`` (the table's last row beyond its end)."""
         if self._table is None:
             return dict(self._constant)
         row = self._table[min(k, len(self._table) - 1)]
-        return {name: float(v) for name, v in zip(self.inputs, row)}
+        return {name: as_type(self._by_name[name], v) for name, v in zip(self.inputs, row)}
 
     def time(self, k: int) -> float:
         """The communication point of step ``k``."""

@@ -35,6 +35,11 @@ REAL_TYPES, INTEGER_TYPES = ("Real", "Float64"), ("Integer", "Int32")
 HANDLED_TYPES = (*REAL_TYPES, *INTEGER_TYPES, "Boolean")
 
 
+def handled(variable) -> bool:
+    """Whether the probes read and write ``variable``: a scalar of a handled type."""
+    return variable.type in HANDLED_TYPES and not getattr(variable, "dimensions", None)
+
+
 class Fmi3AsFmi2:
     """An ``FMU3Slave`` under FMI 2.0 names: setReal is fmi3SetFloat64, setupExperiment keeps
     the start time for fmi3EnterInitializationMode, doStep raises on Discard as fmpy does."""
@@ -57,8 +62,10 @@ class Fmi3AsFmi2:
     def enterInitializationMode(self):
         self._slave.enterInitializationMode(startTime=self._start_time)
 
-    def doStep(self, currentCommunicationPoint, communicationStepSize):
-        self._slave.doStep(currentCommunicationPoint, communicationStepSize)
+    def doStep(self, currentCommunicationPoint, communicationStepSize,
+               noSetFMUStatePriorToCurrentPoint=False):
+        self._slave.doStep(currentCommunicationPoint, communicationStepSize,
+                           noSetFMUStatePriorToCurrentPoint)
 
     def deSerializeFMUstate(self, data):
         return self._slave.deserializeFMUState(data)
@@ -81,10 +88,13 @@ def function_name(fmi_version: int, method: str) -> str:
 
 
 class _Journaled:
-    """The slave, each call written to the journal (its C function's name) before it is made."""
+    """The slave, each call written to the journal (its C function's name) before it is made,
+    each status above Warning kept (``statuses``).  A step does not promise that no earlier
+    state will be restored (``noSetFMUStatePriorToCurrentPoint`` false): the probes do."""
 
     def __init__(self, slave, fmi_version: int):
         self._slave, self._version = slave, fmi_version
+        self.statuses: list[int] = []
 
     def __getattr__(self, name):
         attribute = getattr(self._slave, name)
@@ -94,11 +104,23 @@ class _Journaled:
             return attribute  # no C call: the start time waits for fmi3EnterInitializationMode
         function = function_name(self._version, name)
 
-        def call(*args, **kwargs):
-            journal.write({"call": function})
-            return attribute(*args, **kwargs)
+        if name == "doStep":
+            def call(t, h):
+                journal.write({"call": function})
+                return self._checked(attribute, t, h, False)
+        else:
+            def call(*args, **kwargs):
+                journal.write({"call": function})
+                return self._checked(attribute, *args, **kwargs)
 
         return call
+
+    def _checked(self, attribute, *args, **kwargs):
+        try:
+            return attribute(*args, **kwargs)
+        except FMICallException as raised:
+            self.statuses.append(raised.status)
+            raise
 
 
 #: The log of each FMI 2.0 instance, by the componentEnvironment its callbacks carry.
@@ -213,8 +235,15 @@ class Instance:
         return "\n".join(m for status, _, m in self.log if status >= minimum_status)
 
     def fatal(self) -> bool:
-        """Whether the FMU logged a Fatal message (then only freeInstance may be called)."""
-        return any(status == STATUS_FATAL for status, _, _ in self.log)
+        """Whether a call returned Fatal or the FMU logged a Fatal message (then only
+        freeInstance may be called)."""
+        return (STATUS_FATAL in self.slave.statuses
+                or any(status == STATUS_FATAL for status, _, _ in self.log))
+
+    def returned_error(self) -> bool:
+        """Whether a call returned Error or worse: FMI then allows only reset, a state
+        restore or freeInstance, so what follows is the FMU's own business."""
+        return any(status >= STATUS_ERROR for status in self.slave.statuses)
 
 
 @contextmanager

@@ -9,7 +9,7 @@ wrong-typed value references, and, where the FMU declares FMU state, garbage, tr
 bit-flipped and foreign serialized states.  A sequence that breaks an invariant of
 :class:`.calls.Executor` is shrunk by hypothesis to a minimal one.  A sequence that kills
 the process or hangs is read back from the journal by the checker, which shrinks it by
-:func:`replay` in fresh processes (:mod:`...sequence_shrinking`).
+:func:`replay` in fresh processes (:mod:`..crash_shrinking`).
 """
 
 from __future__ import annotations
@@ -26,22 +26,35 @@ STEPS = 40
 
 
 def _serialized_state(fmu):
-    """A serialized state of ``fmu`` after initialisation, or None (not declared, refused)."""
-    description, _ = description_and_folder(fmu)
-    if not description.coSimulation.canSerializeFMUstate:
-        return None
+    """A serialized state of ``fmu`` after initialisation, or None (not declared, refused,
+    not loadable: an FMU that cannot make one gives none)."""
     journal.write({"preparing": f"a state of {fmu}"})
-    instance = Instance(fmu, "state_source")
+    try:
+        description, _ = description_and_folder(fmu)
+        if not description.coSimulation.canSerializeFMUstate:
+            return None
+        instance = Instance(fmu, "state_source")
+    except Exception:
+        return None
     try:
         instance.initialize()
         state = instance.slave.getFMUstate()
         data = instance.slave.serializeFMUstate(state)
         instance.slave.freeFMUstate(state)
         return data
-    except Exception:  # an FMU that cannot make one gives none to the others
+    except Exception:
         return None
     finally:
         instance.slave.freeInstance()
+
+
+def _states(spec):
+    """This FMU's serialized state and the other FMUs', where this FMU deserializes any."""
+    description, _ = description_and_folder(spec["fmu"])
+    if not description.coSimulation.canSerializeFMUstate:
+        return None, []
+    foreign = [s for s in map(_serialized_state, spec.get("foreign_fmus", [])) if s]
+    return _serialized_state(spec["fmu"]), foreign
 
 
 def _strategies(description):
@@ -91,7 +104,8 @@ def _strategies(description):
 
 
 def _advance(executor, phase, step):
-    """The next legal call of the life cycle from ``phase``, with valid arguments."""
+    """The next call of the life cycle from ``phase``, with valid arguments: setup, enter
+    and exit initialisation, then steps (after terminate too: a step the FMU must refuse)."""
     if phase == "instantiated":
         return {"f": "setupExperiment", "t": executor.start_time}
     if phase == "set up":
@@ -113,10 +127,7 @@ def _machine(spec, statistics, last):
     fmu = spec["fmu"]
     description, _ = description_and_folder(fmu)
     call = _strategies(description)
-    experiment = description.defaultExperiment
-    step = float((experiment and experiment.stepSize) or 1e-3)
-    fresh = _serialized_state(fmu)
-    foreign = [s for s in map(_serialized_state, spec.get("foreign_fmus", [])) if s]
+    fresh, foreign = _states(spec)
 
     class Sequence(RuleBasedStateMachine):
         def __init__(self):
@@ -138,7 +149,7 @@ def _machine(spec, statistics, last):
 
         @rule()
         def advance(self):
-            self._make(_advance(self.executor, self.phase, step))
+            self._make(_advance(self.executor, self.phase, self.executor.step))
 
         @rule(made=call)
         def hostile(self, made):
@@ -158,7 +169,7 @@ def sequences(spec):
     statistics = {"sequences": 0, "calls": 0, "refused": 0, "fatal": 0}
     last = []
     machine = _machine(spec, statistics, last)
-    chosen = settings(max_examples=spec["count"], stateful_step_count=spec.get("steps", STEPS),
+    chosen = settings(max_examples=spec["count"], stateful_step_count=STEPS,
                       deadline=None, database=None, print_blob=False,
                       phases=[Phase.generate, Phase.shrink], report_multiple_bugs=False,
                       suppress_health_check=list(HealthCheck))
@@ -181,9 +192,7 @@ def _shown(outcome):
 
 def replay(spec):
     """The calls ``spec["calls"]`` on a fresh instance, in order, the invariants held."""
-    fmu = spec["fmu"]
-    executor = Executor(fmu, _serialized_state(fmu),
-                        [s for s in map(_serialized_state, spec.get("foreign_fmus", [])) if s])
+    executor = Executor(spec["fmu"], *_states(spec))
     try:
         for made in spec["calls"]:
             executor.make(made)
