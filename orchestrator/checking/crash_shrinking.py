@@ -4,8 +4,8 @@ hypothesis shrinks a sequence that breaks an invariant inside the probe; a seque
 kills the process takes hypothesis with it.  So the checker reads the sequence back from
 the dead probe's journal and shrinks it itself: delta debugging (Zeller's ddmin) over the
 calls, each candidate replayed in a fresh process (:func:`.fmu_probes.sequences.replay`),
-kept when it still fails the same way (the same signal, or a hang, in the same FMI function),
-within a budget of replays.
+kept when it still fails the same way (the same signal, or a hang), within a budget of
+replays.
 """
 
 from __future__ import annotations
@@ -23,9 +23,9 @@ def crashed_sequence(journal: list) -> list[dict]:
 
 
 def _failure(outcome: Outcome) -> tuple:
-    """How a probe failed: its verdict, the signal or exit, the FMI call it was in."""
-    calls = [entry["call"] for entry in outcome.journal if "call" in entry]
-    return outcome.verdict, outcome.detail.split(" ", 1)[0], calls[-1] if calls else None
+    """How a probe failed: its verdict and the signal or exit (not the FMI call: a call that
+    corrupts memory can kill the process a few calls later)."""
+    return outcome.verdict, outcome.detail.split(" ", 1)[0]
 
 
 def shrink(spec: dict, calls: list[dict], original: Outcome, python=None,
@@ -41,7 +41,7 @@ def shrink(spec: dict, calls: list[dict], original: Outcome, python=None,
         The sequence read back from the journal.
     original : Outcome
         The probe's outcome: a candidate counts when it crashes with the same signal (or
-        hangs) in the same FMI function.
+        hangs).
     python, hang_timeout
         As for :func:`.isolation.run_probe`.
     budget : int

@@ -157,9 +157,12 @@ def _sequence_row(fmu, spec, options):
         number = max((e["sequence"] for e in outcome.journal if "sequence" in e), default=0)
         calls, replayed = shrink(spec, crashed_sequence(outcome.journal), outcome,
                                  options.python, options.hang_timeout)
-        how = replayed.detail if replayed else outcome.detail + " (not reproduced in a replay)"
-        row.detail = (f"{how}, in sequence {number}; minimal sequence ({len(calls)} calls): "
-                      + ", ".join(map(describe, calls)))
+        if replayed:
+            how, which = replayed.detail, f"minimal sequence ({len(calls)} calls)"
+        else:  # it needed what earlier sequences of the process left behind
+            how, which = outcome.detail, (f"not reproduced alone in a fresh process; the "
+                                          f"sequence ({len(calls)} calls)")
+        row.detail = f"{how}, in sequence {number}; {which}: " + ", ".join(map(describe, calls))
         row.data = {"sequence": calls}
         row.seconds = outcome.seconds + (replayed.seconds if replayed else 0.0)
     return row
