@@ -22,7 +22,9 @@ def markdown(rows) -> str:
     for fmu, group in groupby(rows, key=lambda row: row.fmu):
         group = list(group)
         failed = sum(not row.passed for row in group)
-        parts.append(f"## {fmu}: {'every row holds' if not failed else f'{failed} rows fail'}\n")
+        verdict = ("every row holds" if not failed
+                   else "1 row fails" if failed == 1 else f"{failed} rows fail")
+        parts.append(f"## {fmu}: {verdict}\n")
         parts.append("| check | verdict | detail | s |\n|---|---|---|---:|")
         parts += [f"| {_cell(row.title)} | {SHOWN.get(row.verdict, row.verdict)} | "
                   f"{_cell(row.detail)} | {row.seconds:.1f} |" for row in group]
@@ -30,7 +32,8 @@ def markdown(rows) -> str:
     failed = [row for row in rows if not row.passed]
     fmus = len({row.fmu for row in rows})
     parts.append(f"{len(rows)} rows on {fmus} FMU{'s' if fmus != 1 else ''}: "
-                 + ("every row holds." if not failed else f"{len(failed)} do not hold."))
+                 + ("every row holds." if not failed
+                    else "1 does not hold." if len(failed) == 1 else f"{len(failed)} do not hold."))
     return "\n".join(parts) + "\n"
 
 
