@@ -143,16 +143,17 @@ def _spec(fmu, description, options):
 
 def _probe_row(fmu, name, title, spec, options):
     outcome = run_probe(name, spec, options.python, options.hang_timeout)
-    return Row(str(fmu), name, title, outcome.verdict, outcome.detail, outcome.data,
-               outcome.seconds, "" if outcome.verdict in PASSING else outcome.output)
+    return outcome, Row(str(fmu), name, title, outcome.verdict, outcome.detail, outcome.data,
+                        outcome.seconds, "" if outcome.verdict in PASSING else outcome.output)
 
 
-def _sequence_row(fmu, spec, options):
-    title = f"{options.sequences} random call sequences (seed {options.seed})"
+def _contract_row(fmu, name, title, spec, options):
+    return _probe_row(fmu, name, title, spec, options)[1]
+
+
+def _sequence_row(fmu, title, spec, options):
     spec = {**spec, "count": options.sequences, "seed": options.seed}
-    outcome = run_probe(SEQUENCES, spec, options.python, options.hang_timeout)
-    row = Row(str(fmu), SEQUENCES, title, outcome.verdict, outcome.detail, outcome.data,
-              outcome.seconds, "" if outcome.verdict in PASSING else outcome.output)
+    outcome, row = _probe_row(fmu, SEQUENCES, title, spec, options)
     if outcome.verdict in ("crashed", "hung"):
         number = max((e["sequence"] for e in outcome.journal if "sequence" in e), default=0)
         calls, replayed = shrink(spec, crashed_sequence(outcome.journal), outcome,
@@ -206,14 +207,14 @@ def check_fmus(fmus, options: CheckOptions = CheckOptions(), progress=None) -> l
     unknown = sorted(set(options.checks or ()) - set(check_names()))
     if unknown:
         raise ValueError(f"no check {', '.join(unknown)}; the checks: {', '.join(check_names())}")
-    tables, loadable = [], []
+    tables, loadable = [], {}
     for fmu in fmus:
         rows = _static_rows(fmu, options)
-        problem = _not_probed(fmu)
+        description, problem = _probed(fmu)
         if problem is not None:
             rows.append(problem)
         else:
-            loadable.append(fmu)
+            loadable[fmu] = description
         tables.append(rows)
     done = [row for rows in tables for row in rows]
     try:
@@ -222,17 +223,17 @@ def check_fmus(fmus, options: CheckOptions = CheckOptions(), progress=None) -> l
             for fmu, rows in zip(fmus, tables):
                 if fmu not in loadable:
                     continue
-                spec = _spec(fmu, fmpy.read_model_description(str(fmu)), options)
+                spec = _spec(fmu, loadable[fmu], options)
                 for name, (_, title) in PROBES.items():
                     if _wanted(options, name):
-                        futures[pool.submit(_guarded, _probe_row, fmu, name, title, fmu, name,
-                                            title, spec, options)] = (rows, len(rows))
+                        futures[pool.submit(_guarded, _contract_row, fmu, name, title, fmu,
+                                            name, title, spec, options)] = (rows, len(rows))
                         rows.append(None)
                 if options.sequences and _wanted(options, SEQUENCES):
                     others = [str(f.resolve()) for f in loadable if f != fmu]
-                    title = f"{options.sequences} random call sequences"
+                    title = f"{options.sequences} random call sequences (seed {options.seed})"
                     futures[pool.submit(_guarded, _sequence_row, fmu, SEQUENCES, title, fmu,
-                                        {**spec, "foreign_fmus": others}, options)] = (
+                                        title, {**spec, "foreign_fmus": others}, options)] = (
                         rows, len(rows))
                     rows.append(None)
             for row in done:
@@ -247,17 +248,19 @@ def check_fmus(fmus, options: CheckOptions = CheckOptions(), progress=None) -> l
     return [row for rows in tables for row in rows]
 
 
-def _not_probed(fmu) -> Row | None:
-    """The row that says why ``fmu`` cannot be probed (None: it can)."""
+def _probed(fmu) -> tuple:
+    """``(model description, None)`` of an FMU the probes can drive, else ``(None, the row
+    that says why not)``."""
     try:
         description = fmpy.read_model_description(str(fmu))
     except Exception as error:  # not a zip, no modelDescription.xml, not XML
-        return Row(str(fmu), "model_description", "the model description is read", "fails",
-                   f"{type(error).__name__}: {error}")
+        return None, Row(str(fmu), "model_description", "the model description is read",
+                         "fails", f"{type(error).__name__}: {error}")
     if not description.fmiVersion.startswith(("2.", "3.")):
-        return Row(str(fmu), "fmi_version", "FMI 2.0 or 3.0", "fails",
-                   f"fmiVersion {description.fmiVersion!r}: the probes drive FMI 2.0 and 3.0")
+        return None, Row(str(fmu), "fmi_version", "FMI 2.0 or 3.0", "fails",
+                         f"fmiVersion {description.fmiVersion!r}: the probes drive FMI 2.0 "
+                         "and 3.0")
     if description.coSimulation is None:
-        return Row(str(fmu), "co_simulation", "a co-simulation interface", "fails",
-                   "the FMU has no co-simulation interface")
-    return None
+        return None, Row(str(fmu), "co_simulation", "a co-simulation interface", "fails",
+                         "the FMU has no co-simulation interface")
+    return description, None
