@@ -13,7 +13,7 @@ from ..errors import ConfigurationError, CosimError, FmuDiscard
 from .execution import COMPLETED, FAILED, INTERRUPTED, Execution
 from .fmu_slave import FmuSlave
 from .real_time import RealTimePacer
-from ..reporting.metrics import compute_metrics
+from ..reporting.metrics import RunParameters, compute_metrics
 from ..reporting.observers import CsvRecorder, MemoryRecorder, ProgressBar
 from ..reporting import plot_process
 from ..ssp_io.package import Scenario, extract_ssp, read_scenarios
@@ -81,6 +81,30 @@ def component_parameters(structure, scenario: Scenario, overrides: dict) -> dict
     return parameters
 
 
+def run_parameters(slaves, parameters: dict) -> RunParameters:
+    """The values of a run that its metrics depend on: as bound, set or overridden in
+    ``parameters`` (see :func:`component_parameters`), else the FMU's start value, else
+    MODEL.md's default (an SSP without that instance or variable)."""
+    by_name = {slave.name: slave for slave in slaves}
+    defaults = RunParameters()
+
+    def value(instance, name, default):
+        if name in parameters.get(instance, {}):
+            return parameters[instance][name]
+        variable = getattr(by_name.get(instance), "variables", {}).get(name)
+        if variable is None or variable.start is None:
+            return default
+        if variable.type == "Boolean":
+            return variable.start in ("true", "1")
+        return float(variable.start)
+
+    return RunParameters(t_start=float(value("trajectory", "t_start", defaults.t_start)),
+                         T_side=float(value("trajectory", "T_side", defaults.T_side)),
+                         Kn=float(value("controller", "Kn", defaults.Kn)),
+                         fls=bool(value("controller", "fls", defaults.fls)),
+                         fading=int(value("estimator", "mode", 0)) == 2)
+
+
 def simulate_scenario(package: Path, scenario_id: str, stop_time: float | None = None,
                       step: float | None = None, algorithm: str = "gauss-seidel",
                       overrides: dict | None = None, observers=(), pacer=None,
@@ -126,7 +150,7 @@ def simulate_scenario(package: Path, scenario_id: str, stop_time: float | None =
     status = execution.status
     if error is not None:
         status = DIVERGED if isinstance(error, FmuDiscard) else FAILED
-    metrics = compute_metrics(memory, wall_time)
+    metrics = compute_metrics(memory, wall_time, run_parameters(slaves, parameters))
     metrics.update(status=status, scenario=scenario_id, algorithm=algorithm)
     if pacer is not None:
         metrics.update(pacer.statistics())

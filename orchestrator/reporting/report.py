@@ -1,7 +1,9 @@
 """``summary.md`` of ``cosim run all``: every scenario's metrics and the paper's claims checked.
 
-The claims are MODEL.md §5's, each tested on the RMS tracking error with the criterion
-written next to it, and marked *holds* or *does not hold* with the numbers behind it.
+The tracking claims are MODEL.md §5's, each tested on the RMS tracking error; the vibration
+claims (:mod:`.claims`) on the tip deflections.  Each has its criterion written next to it
+and is marked *holds* or *does not hold* with the numbers behind it.  Then how the FLS and
+the FLAEKF acted in each scenario (:mod:`.adaptation_report`).
 """
 
 from __future__ import annotations
@@ -9,10 +11,14 @@ from __future__ import annotations
 from pathlib import Path
 
 from . import plot_process
+from .adaptation_report import adaptation_lines, adaptation_summary
+from .claims import VIBRATION_CLAIMS, criterion
+from .metrics import RESIDUAL_WINDOW
 
 TABLE_KEYS = [("rms_tracking_error", "RMS e [m]", "{:.4f}"), ("max_tracking_error", "max e [m]", "{:.4f}"),
               ("final_tracking_error", "final e [m]", "{:.4f}"),
               ("rms_deflection", "RMS δ [m]", "{:.2e}"), ("residual_deflection", "residual δ [m]", "{:.2e}"),
+              ("hold_deflection", "hold δ [m]", "{:.2e}"),
               ("rms_torque", "RMS τ [N·m]", "{:.1f}"), ("max_torque", "max τ [N·m]", "{:.1f}"),
               ("rms_theta_estimation_error", "θ est. RMS [rad]", "{:.2e}"),
               ("rms_omega_estimation_error", "θ̇ est. RMS [rad/s]", "{:.2e}"),
@@ -60,6 +66,20 @@ def _claims(rms: dict) -> list[tuple[str, str, bool | None, str]]:
     return found
 
 
+def _vibration_claims(metrics: dict) -> list[tuple[str, str, bool, str]]:
+    """(claim, criterion, holds, numbers) of the vibration claims whose scenarios completed."""
+    found = []
+    for claim, metric, pairs in VIBRATION_CLAIMS:
+        if not all(metrics.get(s, {}).get(metric) is not None for pair in pairs for s in pair):
+            continue
+        value = lambda scenario: metrics[scenario][metric]
+        numbers = "; ".join(f"{a} {1e3 * value(a):.2f} vs {b} {1e3 * value(b):.2f} mm "
+                            f"({value(a) / value(b) - 1:+.1%})" for a, b in pairs)
+        found.append((claim, criterion(metric, pairs),
+                      all(value(a) < value(b) for a, b in pairs), numbers))
+    return found
+
+
 SUMMARY_FILES = ("summary.md", "figure_8.png")
 
 
@@ -73,14 +93,22 @@ def write_summary(results: list, out: Path) -> Path:
         cells = [fmt.format(m[key]) if isinstance(m.get(key), float) else "–" for key, _, fmt in TABLE_KEYS]
         status = m["status"] + (f" at {m['status_time']:.3f} s" if "status_time" in m else "")
         lines.append(f"| {result.scenario} | {status} | " + " | ".join(cells) + " |")
-    completed = {r.scenario: r.metrics["rms_tracking_error"] for r in results
-                 if r.metrics["status"] == "completed"}
-    lines += ["", "## The paper's claims (MODEL.md §5), on the RMS tracking error of the true tip", "",
-              "| claim | criterion | verdict | numbers |", "|---|---|---|---|"]
-    for claim, criterion, holds, numbers in _claims(completed):
-        lines.append(f"| {claim} | {criterion} | {'holds' if holds else 'does not hold'} | {numbers} |")
-    lines += ["", "Claims whose scenarios did not all complete are left out.",
-              "The paper reports Matlab/Simulink execution times of 9 min 44 s (no filtering or "
+    finished = {r.scenario: r.metrics for r in results if r.metrics["status"] == "completed"}
+    completed = {scenario: metrics["rms_tracking_error"] for scenario, metrics in finished.items()}
+    for title, found in (("claims (MODEL.md §5), on the RMS tracking error of the true tip",
+                          _claims(completed)),
+                         ("vibration claims, on the tip deflections", _vibration_claims(finished))):
+        lines += ["", f"## The paper's {title}", "",
+                  "| claim | criterion | verdict | numbers |", "|---|---|---|---|"]
+        lines += [f"| {claim} | {test} | {'holds' if holds else 'does not hold'} | {numbers} |"
+                  for claim, test, holds, numbers in found]
+    lines += ["", "Claims whose scenarios did not all complete are left out. The residual "
+              f"deflection is the RMS of δ₁ and δ₂ over the last {RESIDUAL_WINDOW:g} s of each "
+              "side of the square, as the reference slows into the next corner; the hold "
+              "deflection over the hold at the start corner after the fourth side.", ""]
+    lines += adaptation_lines(adaptation_summary([r.metrics for r in results],
+                                                 lambda metrics: ""), None)
+    lines += ["The paper reports Matlab/Simulink execution times of 9 min 44 s (no filtering or "
               "suppression), 14 min 37 s (FLS + EKF) and 14 min 6 s (FLS + FLAEKF).", "",
               "![Fig. 8 layout](figure_8.png)", ""]
     recorders = {r.scenario: r.recorder for r in results if r.recorder is not None

@@ -17,13 +17,17 @@ Kn 25, Kn 100             the FLS's normalising gain (nominal Kn = 5), FLS scena
 
 Every condition runs ``lqg-ekf``, ``lqg-flaekf``, ``fls-lqg-ekf``, ``fls-lqg-flaekf`` and
 ``pid`` on the same seeds (the Kn series only the two FLS scenarios), so every comparison is
-paired.
+paired.  The claims are judged on the tracking error and on the tip deflections, and
+:mod:`..reporting.adaptation_report` shows how the FLS and the FLAEKF acted in each condition.
 """
 
 from __future__ import annotations
 
 from pathlib import Path
 
+from ..reporting.metrics import RESIDUAL_WINDOW
+from ..reporting.adaptation_report import (FIGURE, adaptation_figure, adaptation_lines,
+                                            adaptation_summary)
 from .sweep import SweepTask
 from .sweep_report import claims, worker_lines
 
@@ -105,7 +109,7 @@ def _claims_figure(found, out: Path) -> Path:
     axes.set_xticks(range(len(names)), [n.replace(" ", "\n", 2) for n in names], fontsize=7)
     axes.set_yticks(range(len(labels)), labels, fontsize=8)
     axes.set_title("claims per condition: green supported, yellow inconclusive, red not "
-                   "supported (mean difference, m)", fontsize=8)
+                   "supported (mean difference of the first pair compared)", fontsize=8)
     figure.tight_layout()
     path = out / "claims.png"
     figure.savefig(path, dpi=100)
@@ -114,14 +118,19 @@ def _claims_figure(found, out: Path) -> Path:
 
 
 def write_study_summary(rows, out: Path, seeds: int, stop_time) -> Path:
-    """Write ``out/summary.md`` (verdicts and intervals per condition, a paragraph) and
-    ``out/claims.png``."""
+    """Write ``out/summary.md`` (verdicts and intervals per condition, a paragraph, how the FLS
+    and the FLAEKF acted), ``out/claims.png`` and the figure of
+    :mod:`..reporting.adaptation_report`."""
     found = condition_claims(rows)
     duration = "42 s (the SSD's)" if stop_time is None else f"{stop_time:g} s"
     lines = ["# Study: where the paper's claims hold", "",
              f"{len(rows)} runs: seeds 1..{seeds}, {duration} each, paired on common seeds; "
-             "95 % intervals of the mean paired difference of the RMS tracking error "
-             "(Student's t). Conditions in `orchestrator/sweeps/study.py`.", "",
+             "95 % intervals of the mean paired difference (Student's t) of the metric each "
+             "claim names: the RMS tracking error (the tracking claims), the RMS tip "
+             "deflection of both links, or the residual deflection: the RMS of δ₁ and δ₂ over "
+             f"the last {RESIDUAL_WINDOW:g} s of each side of the square, as the reference "
+             "slows into the next corner (the vibration claims). Conditions in "
+             "`orchestrator/sweeps/study.py`.", "",
              _paragraph(found), ""]
     failed = [r for r in rows if r["status"] != "completed"]
     if failed:
@@ -133,6 +142,13 @@ def write_study_summary(rows, out: Path, seeds: int, stop_time) -> Path:
                   "| claim | test | verdict | mean difference [95 % CI] |", "|---|---|---|---|"]
         lines += [f"| {c} | {t} | {v} | {n} |" for c, t, v, n in found[label]]
         lines.append("")
+    order = list(CONDITIONS)
+    acted = adaptation_summary(
+        sorted(rows, key=lambda r: (order.index(r["condition"]), SCENARIOS.index(r["scenario"]))),
+        lambda row: row["condition"])
+    lines += adaptation_lines(acted)
+    if adaptation_figure(acted, out) is not None:
+        lines += [f"![how the FLS and the FLAEKF acted]({FIGURE})", ""]
     lines += worker_lines(out)
     lines.append(f"![claims]({_claims_figure(found, out).name})")
     path = out / "summary.md"

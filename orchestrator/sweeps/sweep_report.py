@@ -22,15 +22,29 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
-from ..reporting.metrics import METRIC_NAMES  # noqa: E402
+from ..reporting.claims import VIBRATION_CLAIMS, criterion  # noqa: E402
+from ..reporting.metrics import ADAPTATION_NAMES, METRIC_NAMES  # noqa: E402
+from ..reporting.adaptation_report import (FIGURE, adaptation_figure, adaptation_lines,
+                                            adaptation_summary)  # noqa: E402
 
-COMPARED = [m for m in METRIC_NAMES if m not in ("simulated_time", "wall_time", "real_time_factor")]
+#: The metrics compared pair by pair (λ and α are described per scenario instead: see
+#: :mod:`..reporting.adaptation_report`).
+COMPARED = [m for m in METRIC_NAMES
+            if m not in ("simulated_time", "wall_time", "real_time_factor", *ADAPTATION_NAMES)]
 #: "FLS+EKF ≈ FLS+FLAEKF": the difference's interval within ± this share of their mean RMS error.
 EQUIVALENCE_MARGIN = 0.10
 
 
 def _completed(rows):
     return [r for r in rows if r["status"] == "completed"]
+
+
+def _sortable(text):
+    """A varied value as ``runs.csv`` holds it, ordered by number where it is one."""
+    try:
+        return (0, float(text), "")
+    except ValueError:
+        return (1, 0.0, text)
 
 
 def _condition(row, varied_names):
@@ -68,6 +82,27 @@ def _all(verdicts):
 
 
 def claims(rows, varied_names=()):
+    """The paper's claims: :func:`tracking_claims`, then :func:`vibration_claims`."""
+    return tracking_claims(rows, varied_names) + vibration_claims(rows, varied_names)
+
+
+def vibration_claims(rows, varied_names=()):
+    """The vibration claims of :data:`.claims.VIBRATION_CLAIMS` whose scenarios all
+    completed: (claim, test, verdict, numbers), the differences in mm."""
+    present = {r["scenario"] for r in _completed(rows)}
+    found = []
+    for claim, metric, pairs in VIBRATION_CLAIMS:
+        if not {s for pair in pairs for s in pair} <= present:
+            continue
+        ds = [paired_difference(rows, a, b, metric, varied_names) for a, b in pairs]
+        numbers = "; ".join(f"{1e3 * d[0]:+.3f} mm [{1e3 * d[1]:+.3f}, {1e3 * d[2]:+.3f}], "
+                            f"n = {d[3]}" for d in ds)
+        found.append((claim, criterion(metric, pairs), _all([_verdict(d[1], d[2]) for d in ds]),
+                      numbers))
+    return found
+
+
+def tracking_claims(rows, varied_names=()):
     """MODEL.md §5's claims on the RMS tracking error: (claim, test, verdict, numbers)."""
     present = {r["scenario"] for r in _completed(rows)}
     diff = lambda a, b: paired_difference(rows, a, b, "rms_tracking_error", varied_names)
@@ -163,7 +198,9 @@ def worker_lines(out: Path, window: int = 10) -> list[str]:
 
 
 def write_sweep_summary(rows, out: Path, varied_names=()) -> Path:
-    """Write ``out/summary.md`` (paired comparisons, claims) and ``out/box_<metric>.png``."""
+    """Write ``out/summary.md`` (paired comparisons, claims, how the FLS and the FLAEKF acted),
+    ``out/box_<metric>.png`` and the figure of
+    :mod:`..reporting.adaptation_report`."""
     scenarios = sorted({r["scenario"] for r in rows})
     counts = {s: sum(r["scenario"] == s for r in rows) for s in scenarios}
     completed = {s: sum(r["scenario"] == s for r in _completed(rows)) for s in scenarios}
@@ -175,9 +212,11 @@ def write_sweep_summary(rows, out: Path, varied_names=()) -> Path:
         lines += ["", "Runs that did not complete (left out of the comparisons):", ""]
         lines += [f"- `{r['key']}`: {r['status']}: {r['error'].splitlines()[0] if r['error'] else ''}"
                   for r in failed]
-    lines += ["", "## The paper's claims (MODEL.md §5) at 95 %", "",
-              "| claim | test | verdict | mean difference [95 % CI] |", "|---|---|---|---|"]
-    lines += [f"| {c} | {t} | {v} | {n} |" for c, t, v, n in claims(rows, varied_names)]
+    for title, found in (("tracking claims (MODEL.md §5)", tracking_claims(rows, varied_names)),
+                         ("vibration claims", vibration_claims(rows, varied_names))):
+        lines += ["", f"## The paper's {title} at 95 %", "",
+                  "| claim | test | verdict | mean difference [95 % CI] |", "|---|---|---|---|"]
+        lines += [f"| {c} | {t} | {v} | {n} |" for c, t, v, n in found]
     lines += ["", "## Every pair, every metric: mean of A − B [95 % CI] (n paired runs)", ""]
     for a, b in combinations(scenarios, 2):
         lines += [f"### {a} − {b}", "", "| metric | mean | 95 % CI | n |", "|---|---|---|---|"]
@@ -185,6 +224,13 @@ def write_sweep_summary(rows, out: Path, varied_names=()) -> Path:
             mean, low, high, n = paired_difference(rows, a, b, metric, varied_names)
             lines.append(f"| {metric} | {mean:+.4g} | [{low:+.4g}, {high:+.4g}] | {n} |")
         lines.append("")
+    acted = adaptation_summary(
+        sorted(rows, key=lambda r: (*(_sortable(r[n]) for n in varied_names),
+                                    scenarios.index(r["scenario"]))),
+        lambda row: ", ".join(f"{n} = {row[n]}" for n in varied_names) or "all runs")
+    lines += adaptation_lines(acted, "varied values")
+    if adaptation_figure(acted, out) is not None:
+        lines += [f"![how the FLS and the FLAEKF acted]({FIGURE})", ""]
     lines += worker_lines(out)
     lines += [f"![{m}](box_{m}.png)" for m in COMPARED]
     _box_plots(rows, scenarios, out)

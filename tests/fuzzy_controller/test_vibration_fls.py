@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+from scipy.integrate import trapezoid
 
 from flexible_robot_cosim.fmus.fuzzy_controller import VIBRATION_SYSTEM, VibrationFLS
 
@@ -58,3 +59,31 @@ def test_rule_table_is_table_two():
                "P": ("PMAX", "PM", "PMAX")}
     assert VIBRATION_SYSTEM.rules == {(d1, d2): out for d1, row in printed.items()
                                       for d2, out in zip(("N", "ZERO", "P"), row)}
+
+
+def test_firing_strengths_by_hand():
+    """At Kn·δ = (-1, 2): N 0.2, ZERO 0.6 on δ₁; ZERO 0.2, P 0.4 on δ₂, so ZERO fires at
+    min(0.6, 0.2), PM at max(min(0.2, 0.2), min(0.6, 0.4)), PMAX at min(0.2, 0.4); inputs
+    beyond the universe are clipped to it."""
+    strengths = VIBRATION_SYSTEM.firing_strengths([-1.0, 0.0, 7.0, -5.0], [2.0, 0.0, 0.1, 5.0])
+    assert list(strengths) == ["ZERO", "PM", "PMAX"]
+    expected = {"ZERO": (0.2, 1.0, 0.0, 0.0), "PM": (0.4, 0.0, 0.96, 0.0),
+                "PMAX": (0.2, 0.0, 0.02, 1.0)}
+    for term, values in expected.items():
+        np.testing.assert_allclose(strengths[term], values, rtol=1e-12, atol=1e-15)
+
+
+def test_firing_strengths_clip_the_output_sets_into_the_fls_lambda(fls):
+    """The aggregate max_j min(c_j, MF_j(λ)), integrated by the trapezoid rule on a grid of
+    step 5e-6, has the centroid the FLS computes in closed form: the rule's error, of order
+    step² at the aggregate's kinks, is far below the 1e-8 allowed."""
+    grid = np.linspace(0.0, 1.0, 200_001)
+    sets = {"ZERO": (0.0, 0.0, 0.5), "PM": (0.0, 0.5, 1.0), "PMAX": (0.5, 1.0, 1.0)}
+    shapes = {t: np.interp(grid, (a, b, c), (1.0 if a == b else 0.0, 1.0, 1.0 if b == c else 0.0))
+              for t, (a, b, c) in sets.items()}
+    points = np.random.default_rng(7).uniform(-5.0, 5.0, (40, 2))
+    strengths = VIBRATION_SYSTEM.firing_strengths(points[:, 0], points[:, 1])
+    for i, (d1, d2) in enumerate(points):
+        aggregate = np.max([np.minimum(strengths[t][i], shapes[t]) for t in sets], axis=0)
+        centroid = trapezoid(grid * aggregate, grid) / trapezoid(aggregate, grid)
+        assert centroid == pytest.approx(fls(d1, d2), abs=1e-8)

@@ -38,6 +38,14 @@ def test_every_scenario_runs_for_one_second(ssp_package, tmp_path, scenario):
                      table["planty_tip"] - table["trajectoryy_ref"])
     assert metrics["rms_tracking_error"] == pytest.approx(np.sqrt(np.mean(error**2)), rel=1e-12)
     assert np.all(np.isfinite(tracking_error(result.recorder)))
+    # λ where the FLS acts, α where the FLAEKF runs (the scenario's parameters, MODEL.md §5).
+    for column, prefix, acts in (("controllerlambda", "lambda", scenario.startswith("fls-")),
+                                 ("estimatoralpha", "alpha", scenario.endswith("-flaekf"))):
+        if acts:
+            assert (metrics[f"{prefix}_mean"], metrics[f"{prefix}_max"]) == pytest.approx(
+                (np.mean(table[column]), np.max(table[column])), rel=1e-12)
+        else:
+            assert metrics[f"{prefix}_mean"] is None
 
 
 def test_gauss_seidel_and_jacobi_differ_by_the_feedthrough_delay_only(ssp_package, tmp_path):

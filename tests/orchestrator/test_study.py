@@ -50,3 +50,33 @@ def test_a_small_study_end_to_end(ssp_package, tmp_path, capsys):
     verdict = ("supported" if d.mean() + half < 0 else
                "not supported" if d.mean() - half > 0 else "inconclusive")
     assert f"| {verdict} |" in line
+    _assert_vibration_and_adaptation(rows, summary, out)
+
+
+def _assert_vibration_and_adaptation(rows, summary, out):
+    """The vibration claims in every condition, one of them by hand; λ's row of Kn 100."""
+    for label in CONDITIONS:
+        section = summary.split(f"## {label} (")[1].split("\n## ")[0]
+        assert "| FLS lowers the RMS tip deflection | fls-lqg-ekf − lqg-ekf < 0 and " in section
+    section = summary.split("## noise x4 (")[1].split("\n## ")[0]
+    line = next(l for l in section.splitlines() if l.startswith("| FLS lowers the RMS tip"))
+    verdicts = []
+    for a, b in (("fls-lqg-ekf", "lqg-ekf"), ("fls-lqg-flaekf", "lqg-flaekf")):
+        first, second = ({r["seed"]: float(r["rms_deflection"]) for r in rows
+                          if r["condition"] == "noise x4" and r["scenario"] == s} for s in (a, b))
+        d = np.array([first[s] - second[s] for s in sorted(first)])
+        half = stats.t.ppf(0.975, len(d) - 1) * d.std(ddof=1) / math.sqrt(len(d))
+        assert (f"{1e3 * d.mean():+.3f} mm [{1e3 * (d.mean() - half):+.3f}, "
+                f"{1e3 * (d.mean() + half):+.3f}], n = 2") in line
+        verdicts.append("supported" if d.mean() + half < 0 else
+                        "not supported" if d.mean() - half > 0 else "inconclusive")
+    verdict = ("supported" if set(verdicts) == {"supported"} else
+               "not supported" if "not supported" in verdicts else "inconclusive")
+    assert f"| {verdict} |" in line
+    acted = summary.split("## How the FLS and the FLAEKF acted")[1]
+    kn = [r for r in rows if r["condition"] == "Kn 100" and r["scenario"] == "fls-lqg-ekf"]
+    mean = np.mean([float(r["lambda_mean"]) for r in kn])
+    highest = max(float(r["lambda_max"]) for r in kn)
+    assert f"| Kn 100 | fls-lqg-ekf | 2 | {mean:.3f} | [0.167, {highest:.3f}] |" in acted
+    assert not any(f"| {label} | lqg-ekf |" in acted for label in CONDITIONS)  # neither acts
+    assert (out / "adaptation_distributions.png").stat().st_size > 10_000

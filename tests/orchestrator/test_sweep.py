@@ -11,7 +11,7 @@ from flexible_robot_cosim.orchestrator.master.scenario import simulate_scenario 
 from flexible_robot_cosim.orchestrator.sweeps.sweep import (  # noqa: E402
     parse_vary, run_sweep, sweep_tasks)
 from flexible_robot_cosim.orchestrator.sweeps.sweep_report import (  # noqa: E402
-    claims, paired_difference, write_sweep_summary)
+    claims, paired_difference, vibration_claims, write_sweep_summary)
 
 STOP = 0.3
 TIMING = {"wall_time", "real_time_factor"}
@@ -135,3 +135,46 @@ def test_claim_verdicts_follow_the_intervals():
     values["lqg-flaekf"] = [0.12, 0.13, 0.14, 0.13]
     assert {c: v for c, _, v, _ in claims(_rows(values))}[
         "The FLAEKF is better than the EKF"] == "not supported"
+
+
+def _deflection_rows(rms, residual):
+    """Rows of five seeds: per scenario its RMS and residual deflections [m]."""
+    return [{"key": f"{s}|{i}", "scenario": s, "seed": str(i + 1), "status": "completed",
+             "rms_tracking_error": "0.1", "rms_deflection": str(rms[s][i]),
+             "residual_deflection": str(residual[s][i])} for s in rms for i in range(5)]
+
+
+def test_vibration_verdicts_follow_hand_computed_paired_intervals():
+    rms = {"lqg-ekf": [0.0170, 0.0175, 0.0172, 0.0178, 0.0171],
+           "lqg-flaekf": [0.0210, 0.0205, 0.0212, 0.0208, 0.0211],
+           "fls-lqg-ekf": [0.0160, 0.0166, 0.0163, 0.0168, 0.0161],
+           "fls-lqg-flaekf": [0.0200, 0.0197, 0.0203, 0.0199, 0.0204]}
+    # Residual: lower with the FLS on seeds 1-3, higher on 4-5 (an interval across zero).
+    residual = {"lqg-ekf": [0.010, 0.011, 0.012, 0.010, 0.011],
+                "lqg-flaekf": [0.013, 0.012, 0.014, 0.013, 0.012],
+                "fls-lqg-ekf": [0.009, 0.010, 0.011, 0.013, 0.014],
+                "fls-lqg-flaekf": [0.012, 0.011, 0.013, 0.016, 0.015]}
+    found = {c: (t, v, n) for c, t, v, n in vibration_claims(_deflection_rows(rms, residual))}
+
+    def interval(a, b, values):
+        d = [p - q for p, q in zip(values[a], values[b])]
+        mean = sum(d) / 5
+        half = 2.7764451051977987 * (sum((x - mean) ** 2 for x in d) / 4) ** 0.5 / 5**0.5
+        return mean, mean - half, mean + half
+
+    test, verdict, numbers = found["FLS lowers the RMS tip deflection"]
+    assert test == ("fls-lqg-ekf − lqg-ekf < 0 and fls-lqg-flaekf − lqg-flaekf < 0 "
+                    "(RMS tip deflection)")
+    first = interval("fls-lqg-ekf", "lqg-ekf", rms)
+    assert first[2] < 0 and interval("fls-lqg-flaekf", "lqg-flaekf", rms)[2] < 0
+    assert verdict == "supported"
+    assert numbers.startswith(f"{1e3 * first[0]:+.3f} mm [{1e3 * first[1]:+.3f}, "
+                              f"{1e3 * first[2]:+.3f}], n = 5; ")
+    low, high = interval("fls-lqg-ekf", "lqg-ekf", residual)[1:]
+    assert low < 0 < high
+    assert found["FLS lowers the residual deflection"][1] == "inconclusive"
+    # fls-lqg-flaekf against lqg-ekf: about +3 mm, wholly above zero.
+    assert interval("fls-lqg-flaekf", "lqg-ekf", rms)[1] > 0
+    assert found["FLS suppresses vibration more than filtering does"][1] == "not supported"
+    del rms["lqg-flaekf"], residual["lqg-flaekf"]
+    assert vibration_claims(_deflection_rows(rms, residual)) == []  # a scenario missing

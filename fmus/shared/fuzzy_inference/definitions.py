@@ -105,3 +105,32 @@ class TwoInputSystem:
                 if term not in variable.sets:
                     raise ValueError(f"rule ({a}, {b}) -> {out}: {variable.label} has no set "
                                      f"{term!r}")
+
+    def firing_strengths(self, first, second) -> dict[str, np.ndarray]:
+        """How strongly each output term fires at each pair of inputs (vectorised).
+
+        The strength of a term is that of its strongest rule, ``max over its rules of
+        min(μ_a(first), μ_b(second))``: the height at which the term is clipped before
+        aggregation, with the membership functions of :meth:`TriangularVariable.functions`
+        (inputs clipped to their universes, as the inference clips them).
+
+        Parameters
+        ----------
+        first, second : array_like
+            The inputs, of one shape.
+
+        Returns
+        -------
+        dict of str to numpy.ndarray
+            By output term, in the output variable's order, its strength at every input pair.
+        """
+        first, second = np.asarray(first, dtype=float), np.asarray(second, dtype=float)
+        memberships = [{term: np.interp(x, f.xs, f.ys) for term, f in variable.functions().items()}
+                       for variable, x in ((self.first, first), (self.second, second))]
+        strengths = {term: np.zeros(np.broadcast(first, second).shape)
+                     for term in self.output.sets}
+        for (a, b), out in self.rules.items():
+            np.maximum(strengths[out], np.minimum(memberships[0][a], memberships[1][b]),
+                       out=strengths[out])
+        return strengths
+
