@@ -184,6 +184,7 @@ def _run_on_dask(args, package, tasks, outputs, step=None) -> list[dict]:
 def _sweep(args) -> int:
     from .ssp_io.package import list_scenarios
     from .sweeps.sweep import parse_vary, sweep_tasks
+    from .reporting.adaptation_report import FIGURE
     from .sweeps.sweep_report import write_sweep_summary
     package = _package(args)
     known = [s.id for s in list_scenarios(package)]
@@ -193,8 +194,8 @@ def _sweep(args) -> int:
         raise ConfigurationError(f"unknown scenario {', '.join(map(repr, unknown))}; known: "
                                  f"{', '.join(known)}")
     varied = parse_vary(args.vary)
-    rows = _run_on_dask(args, package, sweep_tasks(scenarios, args.seeds, varied), ("summary.md",),
-                        args.step)
+    rows = _run_on_dask(args, package, sweep_tasks(scenarios, args.seeds, varied),
+                        ("summary.md", FIGURE), args.step)
     summary = write_sweep_summary(rows, args.out, list(varied))
     print(f"{len(rows)} runs in {args.out / 'runs.csv'}; summary written to {summary}\n")
     print(summary.read_text(encoding="utf-8").split("## Every pair")[0])
@@ -202,8 +203,10 @@ def _sweep(args) -> int:
 
 
 def _study(args) -> int:
+    from .reporting.adaptation_report import FIGURE
     from .sweeps.study import study_tasks, write_study_summary
-    rows = _run_on_dask(args, _package(args), study_tasks(args.seeds), ("summary.md", "claims.png"))
+    rows = _run_on_dask(args, _package(args), study_tasks(args.seeds),
+                        ("summary.md", "claims.png", FIGURE))
     summary = write_study_summary(rows, args.out, args.seeds, args.stop_time)
     print(f"{len(rows)} runs in {args.out / 'runs.csv'}; summary written to {summary}\n")
     print(summary.read_text(encoding="utf-8").split("\n## ")[0])
@@ -384,7 +387,8 @@ def make_parser() -> argparse.ArgumentParser:
     sweep.add_argument("--step", type=float, default=None,
                        help="communication step [s] (default: the SSD's, 1 ms)")
     sweep.add_argument("--out", type=Path, default=Path("sweep"),
-                       help="folder of runs.csv (resumed when present), summary.md, box plots")
+                       help="folder of runs.csv (resumed when present), summary.md, box plots, "
+                            "adaptation_distributions.png")
     add_package_option(sweep)
     sweep.set_defaults(handler=_sweep)
 
@@ -392,10 +396,13 @@ def make_parser() -> argparse.ArgumentParser:
                                 help="where the paper's claims hold: conditions (noise burst, "
                                      "angle bias, payload mismatch, noise x0.25 and x4, "
                                      "actuator torque offset 20 and 60 N.m, FLS gain) x "
-                                     "scenarios x seeds on Dask, verdicts per condition")
+                                     "scenarios x seeds on Dask, verdicts of the tracking and "
+                                     "vibration claims per condition, how the FLS and the "
+                                     "FLAEKF acted")
     add_dask_options(study)
     study.add_argument("--out", type=Path, default=Path("study"),
-                       help="folder of runs.csv (resumed when present), summary.md, claims.png")
+                       help="folder of runs.csv (resumed when present), summary.md, claims.png, "
+                            "adaptation_distributions.png")
     add_package_option(study)
     study.set_defaults(handler=_study)
 

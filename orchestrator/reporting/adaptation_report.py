@@ -109,21 +109,24 @@ def adaptation_lines(summary: dict, group_title: str | None = "condition") -> li
         lines.append(("" if group_title is None else f"| {label} ") + f"| {scenario} | "
                      f"{statistics['runs']} | {lam_mean} | {lam_range} | {above} | {shares} | "
                      f"{alpha_mean} | {alpha_range} |")
-    exits = band_exits(summary)
+    sentence = band_sentence(summary, group_title is not None)
+    return lines + ([] if sentence is None else ["", sentence]) + [""]
+
+
+def band_sentence(summary: dict, by_group: bool = True) -> str | None:
+    """Which groups drive λ out of its nominal band, in a sentence (None without an FLS)."""
     if not any("lambda_mean" in statistics for statistics in summary.values()):
-        return lines + [""]
+        return None
+    exits = band_exits(summary)
     if exits:
-        where = "; ".join(("" if group_title is None else f"{label} (") + ", ".join(
-            f"{s} {share:.0%}" for s, share in found) + ("" if group_title is None else ")")
+        where = "; ".join((f"{label} (" if by_group else "") + ", ".join(
+            f"{s} {share:.0%}" for s, share in found) + (")" if by_group else "")
             for label, found in exits.items())
-        sentence = (f"λ leaves its nominal band (above 1/4 for more than "
-                    f"{BAND_EXIT_SHARE:.0%} of the time; the share given) in: {where}. "
-                    "Elsewhere it stays inside: the FLS acts as an almost constant gain.")
-    else:
-        sentence = (f"λ stays in its nominal band everywhere (above 1/4 for at most "
-                    f"{BAND_EXIT_SHARE:.0%} of the time): the FLS acts as an almost constant "
-                    "gain.")
-    return lines + ["", sentence, ""]
+        return (f"λ leaves its nominal band (above 1/4 for more than {BAND_EXIT_SHARE:.0%} of "
+                f"the time; the share given) in: {where}. Elsewhere it stays inside: the FLS "
+                "acts as an almost constant gain.")
+    return (f"λ stays in its nominal band everywhere (above 1/4 for at most "
+            f"{BAND_EXIT_SHARE:.0%} of the time): the FLS acts as an almost constant gain.")
 
 
 #: Colours of the FLS's output sets in the figure (apart from the scenarios' C0, C1, …).

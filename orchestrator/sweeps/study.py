@@ -27,7 +27,7 @@ from pathlib import Path
 
 from ..reporting.metrics import RESIDUAL_WINDOW
 from ..reporting.adaptation_report import (FIGURE, adaptation_figure, adaptation_lines,
-                                            adaptation_summary)
+                                            adaptation_summary, band_sentence)
 from .sweep import SweepTask
 from .sweep_report import claims, worker_lines
 
@@ -122,6 +122,10 @@ def write_study_summary(rows, out: Path, seeds: int, stop_time) -> Path:
     and the FLAEKF acted), ``out/claims.png`` and the figure of
     :mod:`..reporting.adaptation_report`."""
     found = condition_claims(rows)
+    order = list(CONDITIONS)
+    acted = adaptation_summary(
+        sorted(rows, key=lambda r: (order.index(r["condition"]), SCENARIOS.index(r["scenario"]))),
+        lambda row: row["condition"])
     duration = "42 s (the SSD's)" if stop_time is None else f"{stop_time:g} s"
     lines = ["# Study: where the paper's claims hold", "",
              f"{len(rows)} runs: seeds 1..{seeds}, {duration} each, paired on common seeds; "
@@ -131,7 +135,7 @@ def write_study_summary(rows, out: Path, seeds: int, stop_time) -> Path:
              f"the last {RESIDUAL_WINDOW:g} s of each side of the square, as the reference "
              "slows into the next corner (the vibration claims). Conditions in "
              "`orchestrator/sweeps/study.py`.", "",
-             _paragraph(found), ""]
+             " ".join(filter(None, (_paragraph(found), band_sentence(acted)))), ""]
     failed = [r for r in rows if r["status"] != "completed"]
     if failed:
         lines += [f"{len(failed)} runs did not complete and are left out "
@@ -142,10 +146,6 @@ def write_study_summary(rows, out: Path, seeds: int, stop_time) -> Path:
                   "| claim | test | verdict | mean difference [95 % CI] |", "|---|---|---|---|"]
         lines += [f"| {c} | {t} | {v} | {n} |" for c, t, v, n in found[label]]
         lines.append("")
-    order = list(CONDITIONS)
-    acted = adaptation_summary(
-        sorted(rows, key=lambda r: (order.index(r["condition"]), SCENARIOS.index(r["scenario"]))),
-        lambda row: row["condition"])
     lines += adaptation_lines(acted)
     if adaptation_figure(acted, out) is not None:
         lines += [f"![how the FLS and the FLAEKF acted]({FIGURE})", ""]
