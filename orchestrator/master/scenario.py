@@ -82,9 +82,22 @@ def component_parameters(structure, scenario: Scenario, overrides: dict) -> dict
 
 
 def run_parameters(slaves, parameters: dict) -> RunParameters:
-    """The values of a run that its metrics depend on: as bound, set or overridden in
-    ``parameters`` (see :func:`component_parameters`), else the FMU's start value, else
-    MODEL.md's default (an SSP without that instance or variable)."""
+    """The values of a run that its metrics depend on.
+
+    Parameters
+    ----------
+    slaves : list of FmuSlave
+        The run's FMUs (their model descriptions give the start values).
+    parameters : dict
+        ``{instance: {parameter: value}}`` as bound, set or overridden
+        (:func:`component_parameters`): these win over the start values.
+
+    Returns
+    -------
+    RunParameters
+        ``trajectory.t_start`` and ``T_side`` [s], ``controller.Kn`` and ``fls``, and whether
+        ``estimator.mode`` is 2; MODEL.md's default for an instance or variable the SSP lacks.
+    """
     by_name = {slave.name: slave for slave in slaves}
     defaults = RunParameters()
 

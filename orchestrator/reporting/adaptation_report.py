@@ -4,13 +4,14 @@ condition, a sweep's varied values) and scenario, as a Markdown section (``summa
 
 Per group and scenario, over its completed runs: the mean of the runs' mean λ, the lowest and
 highest λ of any run, the mean time share above λ's nominal band and the mean time share each
-of the FLS's output sets fires most strongly (:func:`..reporting.metrics.adaptation_metrics`);
+of the FLS's output sets fires most strongly (:func:`.metrics.adaptation_metrics`);
 the same for α where the FLAEKF runs.  A group *drives λ out of its band* when a scenario's λ
 spends more than :data:`BAND_EXIT_SHARE` of the time above it.
 """
 
 from __future__ import annotations
 
+from fractions import Fraction
 from pathlib import Path
 
 import numpy as np
@@ -20,6 +21,16 @@ from .metrics import LAMBDA_BAND, LAMBDA_SET_SHARES
 FIGURE = "adaptation_distributions.png"
 #: λ above its nominal band for more than this share of the time: the group drives it out.
 BAND_EXIT_SHARE = 0.05
+
+
+def _fraction(value: float) -> str:
+    return str(Fraction(value).limit_denominator(100))
+
+
+#: λ's nominal band as the summaries write it: [1/6, 1/4].
+BAND = f"[{_fraction(LAMBDA_BAND[0])}, {_fraction(LAMBDA_BAND[1])}]"
+#: "above 1/4".
+ABOVE = f"above {_fraction(LAMBDA_BAND[1])}"
 
 
 def _values(rows, metric):
@@ -86,18 +97,19 @@ def adaptation_lines(summary: dict, group_title: str | None = "condition") -> li
     of its nominal band (the table without a group column for ``group_title`` None)."""
     if not summary:
         return []
-    low, high = LAMBDA_BAND
+    low, high = (Fraction(v).limit_denominator(100) for v in LAMBDA_BAND)
     sets = " / ".join(LAMBDA_SET_SHARES)
     lines = ["## How the FLS and the FLAEKF acted", "",
-             f"Over the completed runs of each row: λ's mean (of the runs' means) and range (lowest "
-             f"and highest of any run); the time λ spends above its nominal band [1/6, 1/4] "
-             f"(λ(0, 0) = {low:.3f}, no deflection, to {high:g}, where its output sets ZERO "
-             f"and PM cross; inside it the FLS scales the control law by a gain between Ks/6 "
-             f"and Ks/4); the time share each of the FLS's output sets ({sets}) fires most "
-             "strongly, recomputed from the deflections with the run's Kn by the FMU's rule "
-             "base; α's mean and range where the FLAEKF runs (α = 1 is the EKF).", "",
+             f"Over the completed runs of each row: λ's mean (of the runs' means) and range "
+             f"(lowest and highest of any run); the time λ spends {ABOVE}, its nominal band "
+             f"{BAND} (from λ(0, 0) = {low}, no deflection, to {high}, where its output sets "
+             f"ZERO and PM cross; inside it the FLS scales the control law by a gain between "
+             f"Ks/{low.denominator} and Ks/{high.denominator}); the time share each of the "
+             f"FLS's output sets ({sets}) fires most strongly, recomputed from the deflections "
+             "with the run's Kn by the FMU's rule base; α's mean and range where the FLAEKF "
+             "runs (α = 1 is the EKF).", "",
              ("" if group_title is None else f"| {group_title} ") + "| scenario | runs | λ mean "
-             f"| λ range | λ above 1/4 | strongest set {sets} | α mean | α range |",
+             f"| λ range | λ {ABOVE} | strongest set {sets} | α mean | α range |",
              "|---|---|---|---|---|---|---|---|" + ("" if group_title is None else "---|")]
     for (label, scenario), statistics in summary.items():
         lam_mean, lam_range = _range(statistics, "lambda")
@@ -122,11 +134,19 @@ def band_sentence(summary: dict, by_group: bool = True) -> str | None:
         where = "; ".join((f"{label} (" if by_group else "") + ", ".join(
             f"{s} {share:.0%}" for s, share in found) + (")" if by_group else "")
             for label, found in exits.items())
-        return (f"λ leaves its nominal band (above 1/4 for more than {BAND_EXIT_SHARE:.0%} of "
-                f"the time; the share given) in: {where}. Elsewhere it stays inside: the FLS "
-                "acts as an almost constant gain.")
-    return (f"λ stays in its nominal band everywhere (above 1/4 for at most "
+        return (f"λ leaves its nominal band {BAND} ({ABOVE} for more than "
+                f"{BAND_EXIT_SHARE:.0%} of the time; the share given) in: {where}. Elsewhere "
+                "it stays inside: the FLS acts as an almost constant gain.")
+    return (f"λ stays in its nominal band {BAND} everywhere ({ABOVE} for at most "
             f"{BAND_EXIT_SHARE:.0%} of the time): the FLS acts as an almost constant gain.")
+
+
+def adaptation_section(summary: dict, out: Path, group_title: str = "condition") -> list[str]:
+    """:func:`adaptation_lines` and, drawn into ``out``, the figure (:func:`adaptation_figure`)."""
+    lines = adaptation_lines(summary, group_title)
+    if adaptation_figure(summary, out) is not None:
+        lines += [f"![how the FLS and the FLAEKF acted]({FIGURE})", ""]
+    return lines
 
 
 #: Colours of the FLS's output sets in the figure (apart from the scenarios' C0, C1, …).
@@ -193,7 +213,7 @@ def adaptation_figure(summary: dict, out: Path) -> Path | None:
     for axes in (left, middle, right):
         axes.grid(axis="x", alpha=0.3)
     handles = [plt.Line2D([], [], color=colours[s], lw=2, marker="o", label=s) for s in scenarios]
-    handles += [Patch(color="0.9", label="λ's nominal band [1/6, 1/4]")]
+    handles += [Patch(color="0.9", label=f"λ's nominal band {BAND}")]
     handles += [Patch(facecolor=c, edgecolor="0.3", label=f"output set {term}")
                 for term, c in zip(LAMBDA_SET_SHARES, SET_COLOURS)]
     columns = min(len(handles), 5)

@@ -16,8 +16,6 @@ import math
 
 import numpy as np
 
-from ...fmus.fuzzy_controller.vibration_fls import VIBRATION_SYSTEM
-
 #: Recorded columns the metrics read.
 TIP = ("plant.x_tip", "plant.y_tip")
 REFERENCE = ("trajectory.x_ref", "trajectory.y_ref")
@@ -30,12 +28,19 @@ LAMBDA, ALPHA = "controller.lambda", "estimator.alpha"
 #: square, before the reference comes to rest at the next corner [s].
 RESIDUAL_WINDOW = 1.0
 SIDES = 4
+#: The residual and hold deflections in words, for the summaries.
+DEFLECTION_DEFINITIONS = (
+    f"The residual deflection is the RMS of δ₁ and δ₂ over the last {RESIDUAL_WINDOW:g} s of "
+    "each side of the square, as the reference slows into the next corner; the hold deflection "
+    "over the hold at the start corner after the fourth side.")
 #: λ's nominal band: from λ(0, 0) = 1/6 (no deflection) to 1/4, where λ's output sets ZERO and
 #: PM cross (above it λ is more PM than ZERO): the FLS scales the control law by Ks·λ, so
 #: inside the band it acts as a gain between Ks/6 and Ks/4.
 LAMBDA_BAND = (1.0 / 6.0, 0.25)
-#: By output set of the FLS, the metric of the time share it fires most strongly.
-LAMBDA_SET_SHARES = {term: f"lambda_{term.lower()}_share" for term in VIBRATION_SYSTEM.output.sets}
+#: By output set of the FLS (``vibration_fls.LAMBDA_SETS``, in its order), the metric of the
+#: time share it fires most strongly.  Named here so that importing the metrics does not import
+#: the controller's package (and scipy); a test checks the names against the FLS's.
+LAMBDA_SET_SHARES = {term: f"lambda_{term.lower()}_share" for term in ("ZERO", "PM", "PMAX")}
 ADAPTATION_NAMES = ("lambda_mean", "lambda_min", "lambda_max", "lambda_above_band",
                     *LAMBDA_SET_SHARES.values(), "alpha_mean", "alpha_min", "alpha_max")
 METRIC_NAMES = ("rms_tracking_error", "max_tracking_error", "final_tracking_error",
@@ -93,7 +98,7 @@ def _side_ends(time: np.ndarray, run: RunParameters) -> np.ndarray:
     """Which points lie in the last :data:`RESIDUAL_WINDOW` seconds of a side the run finished."""
     late = np.zeros(time.shape, dtype=bool)
     for corner in run.corners():
-        if corner <= time[-1] + _SAME_TIME:
+        if corner <= time[-1] + _SAME_TIME:  # the side finished
             late |= (time > corner - RESIDUAL_WINDOW + _SAME_TIME) & (time <= corner + _SAME_TIME)
     return late
 
@@ -107,18 +112,33 @@ def adaptation_metrics(recorder, run: RunParameters) -> dict:
 
     The FLS's output set that fires most strongly at a point is recomputed from the recorded
     deflections (the controller's inputs) with ``run.Kn``, by the FMU's own rule base
-    (:meth:`.TwoInputSystem.firing_strengths`); a tie goes to the set named first.
+    (:meth:`.TwoInputSystem.firing_strengths`); a tie goes to the set named first, and a
+    non-finite deflection makes the shares NaN.
+
+    Parameters
+    ----------
+    recorder : MemoryRecorder
+        The recorded points (``controller.lambda``, ``estimator.alpha``, the deflections).
+    run : RunParameters
+        Whether the FLS acts and with which Kn, whether α adapts.
+
+    Returns
+    -------
+    dict
+        :data:`ADAPTATION_NAMES`: λ [-] and α [-] statistics, time shares in [0, 1].
     """
     found = dict.fromkeys(ADAPTATION_NAMES)
     if run.fls:
+        from ...fmus.fuzzy_controller.vibration_fls import VIBRATION_SYSTEM
         lam = recorder.column(LAMBDA)
-        strengths = VIBRATION_SYSTEM.firing_strengths(
-            *(run.Kn * recorder.column(c) for c in DEFLECTIONS))
+        inputs = [run.Kn * recorder.column(c) for c in DEFLECTIONS]
+        strengths = VIBRATION_SYSTEM.firing_strengths(*inputs)
         strongest = np.argmax(np.stack(list(strengths.values())), axis=0)
+        finite = np.isfinite(inputs[0]) & np.isfinite(inputs[1])
         found |= {"lambda_mean": float(np.mean(lam)), "lambda_min": float(np.min(lam)),
                   "lambda_max": float(np.max(lam)),
                   "lambda_above_band": float(np.mean(lam > LAMBDA_BAND[1]))}
-        found |= {LAMBDA_SET_SHARES[term]: float(np.mean(strongest == i))
+        found |= {LAMBDA_SET_SHARES[term]: float(np.mean(np.where(finite, strongest == i, np.nan)))
                   for i, term in enumerate(strengths)}
     if run.fading:
         alpha = recorder.column(ALPHA)
@@ -127,16 +147,30 @@ def adaptation_metrics(recorder, run: RunParameters) -> dict:
     return found
 
 
-def compute_metrics(recorder, wall_time: float, run: RunParameters = RunParameters()) -> dict:
+def compute_metrics(recorder, wall_time: float, run: RunParameters) -> dict:
     """The metrics of MODEL.md §6 (without ``status``, which the runner adds), and how the
     adaptive parts acted (:func:`adaptation_metrics`).
 
     ``residual_deflection`` is the RMS of δ₁ and δ₂ together over the last
     :data:`RESIDUAL_WINDOW` seconds of every side the run finished (the reference slowing
     into a corner: what is left of the vibration the side excited), ``hold_deflection`` over
-    the hold after the fourth corner (the reference at rest).  A metric that cannot be
-    computed (nothing recorded: the run failed before its first point; no side finished; no
-    hold reached) is None or NaN.
+    the points after the fourth corner (the reference at rest).
+
+    Parameters
+    ----------
+    recorder : MemoryRecorder
+        The recorded points.
+    wall_time : float
+        The run's wall time [s].
+    run : RunParameters
+        The parameters the metrics depend on (corner times, Kn, which parts adapt).
+
+    Returns
+    -------
+    dict
+        :data:`METRIC_NAMES`, in SI units.  A metric that cannot be computed (nothing
+        recorded: the run failed before its first point; no side finished; no hold reached)
+        is None or NaN.
     """
     if not len(recorder.table):
         return dict.fromkeys(METRIC_NAMES) | {"simulated_time": 0.0, "wall_time": wall_time}
@@ -154,7 +188,7 @@ def compute_metrics(recorder, wall_time: float, run: RunParameters = RunParamete
         "rms_deflection": _rms(deflections),
         "max_deflection": _max(deflections),
         "residual_deflection": _deflection_rms(recorder, _side_ends(time, run)),
-        "hold_deflection": _deflection_rms(recorder, time >= run.corners()[-1] - _SAME_TIME),
+        "hold_deflection": _deflection_rms(recorder, time > run.corners()[-1] + _SAME_TIME),
         "rms_torque": _rms(torques),
         "max_torque": _max(torques),
         "rms_theta_estimation_error": _rms(angle_errors),

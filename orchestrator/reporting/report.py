@@ -12,8 +12,8 @@ from pathlib import Path
 
 from . import plot_process
 from .adaptation_report import adaptation_lines, adaptation_summary
-from .claims import VIBRATION_CLAIMS, criterion
-from .metrics import RESIDUAL_WINDOW
+from .claims import VIBRATION_CLAIMS, criterion_of_one_run
+from .metrics import DEFLECTION_DEFINITIONS
 
 TABLE_KEYS = [("rms_tracking_error", "RMS e [m]", "{:.4f}"), ("max_tracking_error", "max e [m]", "{:.4f}"),
               ("final_tracking_error", "final e [m]", "{:.4f}"),
@@ -67,7 +67,8 @@ def _claims(rms: dict) -> list[tuple[str, str, bool | None, str]]:
 
 
 def _vibration_claims(metrics: dict) -> list[tuple[str, str, bool, str]]:
-    """(claim, criterion, holds, numbers) of the vibration claims whose scenarios completed."""
+    """(claim, criterion, holds, numbers) of the vibration claims whose scenarios completed
+    and gave the claim's metric."""
     found = []
     for claim, metric, pairs in VIBRATION_CLAIMS:
         if not all(metrics.get(s, {}).get(metric) is not None for pair in pairs for s in pair):
@@ -75,7 +76,7 @@ def _vibration_claims(metrics: dict) -> list[tuple[str, str, bool, str]]:
         value = lambda scenario: metrics[scenario][metric]
         numbers = "; ".join(f"{a} {1e3 * value(a):.2f} vs {b} {1e3 * value(b):.2f} mm "
                             f"({value(a) / value(b) - 1:+.1%})" for a, b in pairs)
-        found.append((claim, criterion(metric, pairs),
+        found.append((claim, criterion_of_one_run(metric, pairs),
                       all(value(a) < value(b) for a, b in pairs), numbers))
     return found
 
@@ -102,10 +103,9 @@ def write_summary(results: list, out: Path) -> Path:
                   "| claim | criterion | verdict | numbers |", "|---|---|---|---|"]
         lines += [f"| {claim} | {test} | {'holds' if holds else 'does not hold'} | {numbers} |"
                   for claim, test, holds, numbers in found]
-    lines += ["", "Claims whose scenarios did not all complete are left out. The residual "
-              f"deflection is the RMS of δ₁ and δ₂ over the last {RESIDUAL_WINDOW:g} s of each "
-              "side of the square, as the reference slows into the next corner; the hold "
-              "deflection over the hold at the start corner after the fourth side.", ""]
+    lines += ["", "Claims whose scenarios did not all complete, or whose metric a run could "
+              "not give (a run shorter than a side has no residual deflection), are left out. "
+              + DEFLECTION_DEFINITIONS, ""]
     lines += adaptation_lines(adaptation_summary([r.metrics for r in results],
                                                  lambda metrics: ""), None)
     lines += ["The paper reports Matlab/Simulink execution times of 9 min 44 s (no filtering or "

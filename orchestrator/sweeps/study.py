@@ -25,9 +25,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ..reporting.metrics import RESIDUAL_WINDOW
-from ..reporting.adaptation_report import (FIGURE, adaptation_figure, adaptation_lines,
-                                            adaptation_summary, band_sentence)
+from ..reporting.adaptation_report import adaptation_section, adaptation_summary, band_sentence
+from ..reporting.metrics import DEFLECTION_DEFINITIONS
 from .sweep import SweepTask
 from .sweep_report import claims, worker_lines
 
@@ -124,17 +123,16 @@ def write_study_summary(rows, out: Path, seeds: int, stop_time) -> Path:
     found = condition_claims(rows)
     order = list(CONDITIONS)
     acted = adaptation_summary(
-        sorted(rows, key=lambda r: (order.index(r["condition"]), SCENARIOS.index(r["scenario"]))),
+        sorted((r for r in rows if r["condition"] in CONDITIONS and r["scenario"] in SCENARIOS),
+               key=lambda r: (order.index(r["condition"]), SCENARIOS.index(r["scenario"]))),
         lambda row: row["condition"])
     duration = "42 s (the SSD's)" if stop_time is None else f"{stop_time:g} s"
     lines = ["# Study: where the paper's claims hold", "",
              f"{len(rows)} runs: seeds 1..{seeds}, {duration} each, paired on common seeds; "
              "95 % intervals of the mean paired difference (Student's t) of the metric each "
              "claim names: the RMS tracking error (the tracking claims), the RMS tip "
-             "deflection of both links, or the residual deflection: the RMS of δ₁ and δ₂ over "
-             f"the last {RESIDUAL_WINDOW:g} s of each side of the square, as the reference "
-             "slows into the next corner (the vibration claims). Conditions in "
-             "`orchestrator/sweeps/study.py`.", "",
+             "deflection of both links or the residual deflection (the vibration claims). "
+             f"{DEFLECTION_DEFINITIONS} Conditions in `orchestrator/sweeps/study.py`.", "",
              " ".join(filter(None, (_paragraph(found), band_sentence(acted)))), ""]
     failed = [r for r in rows if r["status"] != "completed"]
     if failed:
@@ -146,9 +144,7 @@ def write_study_summary(rows, out: Path, seeds: int, stop_time) -> Path:
                   "| claim | test | verdict | mean difference [95 % CI] |", "|---|---|---|---|"]
         lines += [f"| {c} | {t} | {v} | {n} |" for c, t, v, n in found[label]]
         lines.append("")
-    lines += adaptation_lines(acted)
-    if adaptation_figure(acted, out) is not None:
-        lines += [f"![how the FLS and the FLAEKF acted]({FIGURE})", ""]
+    lines += adaptation_section(acted, out)
     lines += worker_lines(out)
     lines.append(f"![claims]({_claims_figure(found, out).name})")
     path = out / "summary.md"

@@ -24,8 +24,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 
 from ..reporting.claims import VIBRATION_CLAIMS, criterion  # noqa: E402
 from ..reporting.metrics import ADAPTATION_NAMES, METRIC_NAMES  # noqa: E402
-from ..reporting.adaptation_report import (FIGURE, adaptation_figure, adaptation_lines,
-                                            adaptation_summary)  # noqa: E402
+from ..reporting.adaptation_report import adaptation_section, adaptation_summary  # noqa: E402
 
 #: The metrics compared pair by pair (λ and α are described per scenario instead: see
 #: :mod:`..reporting.adaptation_report`).
@@ -88,13 +87,16 @@ def claims(rows, varied_names=()):
 
 def vibration_claims(rows, varied_names=()):
     """The vibration claims of :data:`.claims.VIBRATION_CLAIMS` whose scenarios all
-    completed: (claim, test, verdict, numbers), the differences in mm."""
+    completed and share runs that gave the claim's metric (a run shorter than a side has no
+    residual deflection): (claim, test, verdict, numbers), the differences in mm."""
     present = {r["scenario"] for r in _completed(rows)}
     found = []
     for claim, metric, pairs in VIBRATION_CLAIMS:
         if not {s for pair in pairs for s in pair} <= present:
             continue
         ds = [paired_difference(rows, a, b, metric, varied_names) for a, b in pairs]
+        if any(d[3] == 0 for d in ds):
+            continue
         numbers = "; ".join(f"{1e3 * d[0]:+.3f} mm [{1e3 * d[1]:+.3f}, {1e3 * d[2]:+.3f}], "
                             f"n = {d[3]}" for d in ds)
         found.append((claim, criterion(metric, pairs), _all([_verdict(d[1], d[2]) for d in ds]),
@@ -224,13 +226,11 @@ def write_sweep_summary(rows, out: Path, varied_names=()) -> Path:
             mean, low, high, n = paired_difference(rows, a, b, metric, varied_names)
             lines.append(f"| {metric} | {mean:+.4g} | [{low:+.4g}, {high:+.4g}] | {n} |")
         lines.append("")
-    acted = adaptation_summary(
+    lines += adaptation_section(adaptation_summary(
         sorted(rows, key=lambda r: (*(_sortable(r[n]) for n in varied_names),
                                     scenarios.index(r["scenario"]))),
-        lambda row: ", ".join(f"{n} = {row[n]}" for n in varied_names) or "all runs")
-    lines += adaptation_lines(acted, "varied values")
-    if adaptation_figure(acted, out) is not None:
-        lines += [f"![how the FLS and the FLAEKF acted]({FIGURE})", ""]
+        lambda row: ", ".join(f"{n} = {row[n]}" for n in varied_names) or "all runs"),
+        out, "varied values")
     lines += worker_lines(out)
     lines += [f"![{m}](box_{m}.png)" for m in COMPARED]
     _box_plots(rows, scenarios, out)

@@ -53,5 +53,5 @@ def test_the_section_names_the_conditions_that_drive_lambda_out_and_the_figure_i
     assert (tmp_path / FIGURE).stat().st_size > 10_000
     quiet = adaptation_summary([r for r in ROWS if r["condition"] == "nominal"],
                                lambda row: row["condition"])
-    assert "stays in its nominal band everywhere" in "\n".join(adaptation_lines(quiet))
+    assert "stays in its nominal band [1/6, 1/4] everywhere" in "\n".join(adaptation_lines(quiet))
     assert adaptation_lines({}) == [] and adaptation_figure({}, tmp_path) is None

@@ -1,12 +1,16 @@
-"""The metrics of a run on hand-built records whose answers are known in closed form."""
+"""The metrics of a run on hand-built records whose answers are known in closed form, and
+the run parameters they read."""
 
 import math
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
 
+from flexible_robot_cosim.fmus.fuzzy_controller import VIBRATION_SYSTEM
+from flexible_robot_cosim.orchestrator.master.scenario import run_parameters
 from flexible_robot_cosim.orchestrator.reporting.metrics import (
-    ADAPTATION_NAMES, RunParameters, compute_metrics)
+    ADAPTATION_NAMES, LAMBDA_SET_SHARES, RunParameters, compute_metrics)
 
 COLUMNS = ("time", "plant.x_tip", "plant.y_tip", "trajectory.x_ref", "trajectory.y_ref",
            "plant.delta1", "plant.delta2", "controller.tau1", "controller.tau2",
@@ -30,41 +34,54 @@ class Record:
 
 
 def _time(stop, step=0.01):
-    # Recorded times are sums of steps, so a boundary may sit a rounding error either side.
+    """Times of a run at 10 ms: sums of steps, as recorded (a boundary may sit a rounding
+    error either side of its decimal value)."""
     return np.cumsum(np.r_[0.0, np.full(round(stop / step), step)])
 
 
-def _in_windows(time, corners, width=1.0):
-    return np.any([(time > c - width + 1e-9) & (time <= c + 1e-9) for c in corners], axis=0)
+def _last_second_of_sides(points, sides, step_points=1000, start=0):
+    """Index ranges by hand: the 100 points of the last second of each side, the corner
+    (point ``start + k·step_points``) included, the point a second before it not."""
+    late = np.zeros(points, dtype=bool)
+    for k in range(1, sides + 1):
+        corner = start + k * step_points
+        late[corner - 99:corner + 1] = True
+    return late
 
 
 def test_residual_deflection_is_the_rms_over_the_last_second_of_every_side():
     time = _time(42.0)
-    late = _in_windows(time, (10.0, 20.0, 30.0, 40.0))
-    hold = time > 40.0 + 1e-9
+    late = _last_second_of_sides(len(time), 4)
+    hold = np.arange(len(time)) > 4000  # after the fourth corner: 40.01 … 42 s
     # 3 and -4 mm in the windows, 7 and 1 mm in the hold, 50 mm elsewhere.
     delta1 = np.where(late, 3e-3, np.where(hold, 7e-3, 50e-3))
     delta2 = np.where(late, -4e-3, np.where(hold, 1e-3, 50e-3))
-    metrics = compute_metrics(Record(time, plant__delta1=delta1, plant__delta2=delta2), 1.0)
-    assert late.sum() == 4 * 100  # (9, 10], (19, 20], (29, 30], (39, 40] at 10 ms
+    metrics = compute_metrics(Record(time, plant__delta1=delta1, plant__delta2=delta2), 1.0,
+                              RunParameters())
     assert metrics["residual_deflection"] == pytest.approx(math.sqrt((3**2 + 4**2) / 2) * 1e-3,
                                                            rel=1e-12)
-    # The hold: t = 40 (the fourth corner, 3 and -4 mm) and the 200 points after it.
-    assert metrics["hold_deflection"] == pytest.approx(
-        math.sqrt((3**2 + 4**2 + 200 * (7**2 + 1**2)) / (2 * 201)) * 1e-3, rel=1e-12)
+    assert metrics["hold_deflection"] == pytest.approx(math.sqrt((7**2 + 1**2) / 2) * 1e-3,
+                                                       rel=1e-12)
+    assert metrics["rms_deflection"] == pytest.approx(math.sqrt(
+        (400 * (3**2 + 4**2) + 200 * (7**2 + 1**2) + 3601 * 2 * 50**2) / (2 * 4201)) * 1e-3,
+        rel=1e-12)
 
 
 def test_the_windows_follow_the_trajectory_parameters_and_the_sides_the_run_finished():
-    # Sides of 5 s from t = 2: corners at 7, 12, 17, 22; the run stops at 15 s.
-    time = _time(15.0)
-    finished = _in_windows(time, (7.0, 12.0))
-    delta = np.where(finished, 2e-3, np.where(_in_windows(time, (17.0,)), 9.0, 30e-3))
+    # Sides of 5 s from t = 2: corners at 7, 12, 17, 22; the run stops at 16.5 s, inside the
+    # last second of the third side, which it did not finish.
+    time = _time(16.5)
+    finished = _last_second_of_sides(len(time), 2, step_points=500, start=200)
+    unfinished = np.arange(len(time)) > 1600  # 16.01 … 16.5 s
+    delta = np.where(finished, 2e-3, np.where(unfinished, 9.0, 30e-3))
     record = Record(time, plant__delta1=delta, plant__delta2=-delta)
     metrics = compute_metrics(record, 1.0, RunParameters(t_start=2.0, T_side=5.0))
     assert metrics["residual_deflection"] == pytest.approx(2e-3, rel=1e-12)
-    assert metrics["hold_deflection"] is None or math.isnan(metrics["hold_deflection"])
+    assert math.isnan(metrics["hold_deflection"])  # no hold reached
     short = compute_metrics(record, 1.0, RunParameters(t_start=2.0, T_side=20.0))
     assert math.isnan(short["residual_deflection"])  # no side finished
+    at_the_corner = Record(_time(40.0), plant__delta1=np.ones(4001))
+    assert math.isnan(compute_metrics(at_the_corner, 1.0, RunParameters())["hold_deflection"])
 
 
 def test_lambda_and_alpha_statistics_and_the_strongest_output_set():
@@ -92,3 +109,27 @@ def test_lambda_and_alpha_statistics_and_the_strongest_output_set():
     assert weak["alpha_mean"] is None  # the EKF: α does not adapt
     off = compute_metrics(record, 1.0, RunParameters())
     assert all(off[name] is None for name in ADAPTATION_NAMES)
+    broken = Record(time, plant__delta1=np.r_[delta1[:99], np.nan], plant__delta2=delta2,
+                    controller__lambda=lam)
+    assert math.isnan(compute_metrics(broken, 1.0, RunParameters(fls=True))["lambda_pm_share"])
+
+
+def test_the_share_metrics_name_the_fls_output_sets_in_their_order():
+    assert list(LAMBDA_SET_SHARES) == list(VIBRATION_SYSTEM.output.sets)
+
+
+def test_run_parameters_come_from_the_bindings_else_the_start_values_else_the_defaults():
+    def slave(name, **variables):
+        return SimpleNamespace(name=name, variables={
+            n: SimpleNamespace(type=t, start=v) for n, (t, v) in variables.items()})
+
+    fmi2 = [slave("trajectory", T_side=("Real", "7.5"), t_start=("Real", "0.5")),
+            slave("controller", Kn=("Real", "5"), fls=("Boolean", "true")),
+            slave("estimator", mode=("Integer", "2"))]
+    assert run_parameters(fmi2, {"controller": {"Kn": 25.0}}) == RunParameters(
+        t_start=0.5, T_side=7.5, Kn=25.0, fls=True, fading=True)
+    fmi3 = [slave("controller", Kn=("Float64", "40"), fls=("Boolean", "false")),
+            slave("estimator", mode=("Int32", "1"))]
+    assert run_parameters(fmi3, {"estimator": {"mode": 2}}) == RunParameters(
+        Kn=40.0, fls=False, fading=True)
+    assert run_parameters([], {}) == RunParameters()  # an SSP without these instances

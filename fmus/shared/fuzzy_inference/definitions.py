@@ -133,4 +133,3 @@ class TwoInputSystem:
             np.maximum(strengths[out], np.minimum(memberships[0][a], memberships[1][b]),
                        out=strengths[out])
         return strengths
-
