@@ -9,6 +9,7 @@ import sys
 import warnings
 import traceback
 
+from .api import DEFAULT_BUILD_DIR, fmu_folder, package_path, scenarios
 from .checking import HANG_TIMEOUT
 from .errors import ConfigurationError, CosimError, OpenInputsWarning, StandaloneRunError
 from .packaging.fmu_build import FMI_VERSIONS, FMU_SOURCES
@@ -16,32 +17,10 @@ from .packaging.fmu_build import FMI_VERSIONS, FMU_SOURCES
 # Each command imports what it needs when it runs (fmpy, numpy, matplotlib, scipy and dask
 # take a second to import): 'cosim --help', 'list' and 'describe' start in a fraction of it.
 
-DEFAULT_BUILD_DIR = Path("build")
-#: The SSP package of each FMI version, in BUILD_DIR/ssp/.
-SSP_NAMES = {2: "FlexibleRobot.ssp", 3: "FlexibleRobot-fmi3.ssp"}
-
-
-def fmu_folder(build_dir: Path, fmi_version: int) -> Path:
-    """BUILD_DIR/fmus (FMI 2.0) or BUILD_DIR/fmus3 (FMI 3.0)."""
-    return build_dir / FMI_VERSIONS[fmi_version]
-
-
 def _build(args) -> int:
-    from .packaging.fmu_build import build_all
-    from .ssp_io.package import pack_ssp
-    if args.self_contained:
-        from .packaging.self_contained import build_self_contained
-        built = build_self_contained(args.build_dir, args.models or None)
-    else:
-        built = [path for version in FMI_VERSIONS
-                 for path in build_all(fmu_folder(args.build_dir, version), args.models or None,
-                                       version)]
-    for path in built:
-        print(f"built {path}")
-    if not args.models:
-        for version, name in SSP_NAMES.items():
-            package = pack_ssp(fmu_folder(args.build_dir, version), args.build_dir / "ssp" / name)
-            print(f"packed {package}")
+    from .api import build
+    for path in build(args.build_dir, args.models, args.self_contained):
+        print(f"{'packed' if path.suffix == '.ssp' else 'built'} {path}")
     return 0
 
 
@@ -59,10 +38,7 @@ def _built_fmu(args) -> Path:
 
 
 def _package(args) -> Path:
-    package = args.ssp or args.build_dir / "ssp" / SSP_NAMES[args.fmi_version]
-    if not package.exists():
-        raise ValueError(f"{package} does not exist: run 'cosim build' first")
-    return package
+    return package_path(args.ssp, args.build_dir, args.fmi_version)
 
 
 def _export(args) -> int:
@@ -74,8 +50,8 @@ def _export(args) -> int:
 
 
 def _list(args) -> int:
-    from .ssp_io.package import list_scenarios
-    for scenario in list_scenarios(_package(args)):
+    from .api import scenarios
+    for scenario in scenarios(args.ssp, args.build_dir, args.fmi_version):
         print(f"{scenario.id:16} {scenario.description}")
     return 0
 
@@ -87,60 +63,30 @@ def _at_least_one(option: str, value: int | None):
 
 
 def _run(args) -> int:
-    from .master.scenario import RESULT_FILES, claim_output
+    from .api import run, run_all
     from .master.standalone import parse_assignments
-    from .ssp_io.package import list_scenarios
-    package = _package(args)
-    known = [s.id for s in list_scenarios(package)]
-    if args.scenario != "all" and args.scenario not in known:
-        raise ConfigurationError(f"unknown scenario {args.scenario!r}; known: {', '.join(known)} "
-                                 "(or 'all')")
-    ids = known if args.scenario == "all" else [args.scenario]
-    overrides = parse_assignments(args.set)
     _at_least_one("--csv-every", args.csv_every)
     _at_least_one("--workers", args.workers)
-    if args.real_time is not None:
-        from .master.real_time import checked_factor
-        checked_factor(args.real_time)
-    # Every output is checked before the first simulation starts.
-    for scenario_id in ids:
-        claim_output(args.out / scenario_id, RESULT_FILES, args.force)
-    if args.scenario == "all":
-        from .reporting.report import SUMMARY_FILES
-        claim_output(args.out, SUMMARY_FILES, args.force)
-    options = dict(stop_time=args.stop_time, step=args.step, algorithm=args.algorithm,
-                   overrides=overrides, csv_every=args.csv_every, real_time=args.real_time)
-    workers = args.workers
-    if len(ids) > 1 and workers is None:
-        from .master.concurrent_runs import default_workers
-        workers = default_workers()
-    if len(ids) > 1 and workers > 1:
-        from .master.concurrent_runs import run_concurrently
-        results, interrupted = run_concurrently(
-            package, ids, args.out, workers, lambda result: _ran(args, result),
-            on_start=_start_summary_plotting, **options)
-        for scenario_id in interrupted:
-            print(f"{scenario_id:16} interrupted -> {args.out / scenario_id}")
-        if interrupted:
-            raise KeyboardInterrupt
-    else:
-        from .master.scenario import run_scenario
-        results = []
-        for scenario_id in ids:
-            results.append(run_scenario(package, scenario_id, args.out, force=True, **options))
-            _ran(args, results[-1])
-    if args.scenario == "all":
-        from .reporting.report import write_summary
-        summary = write_summary(results, args.out)
-        print(f"\nsummary written to {summary}\n")
-        print(summary.read_text(encoding="utf-8").split("![")[0])
+    options = dict(ssp=args.ssp, build_dir=args.build_dir, fmi_version=args.fmi_version,
+                   overrides=parse_assignments(args.set), stop_time=args.stop_time,
+                   step=args.step, algorithm=args.algorithm, real_time=args.real_time,
+                   record_every=args.csv_every, out=args.out, force=args.force, progress=None)
+    if args.scenario != "all":
+        known = [s.id for s in scenarios(args.ssp, args.build_dir, args.fmi_version)]
+        if args.scenario not in known:
+            raise ConfigurationError(f"unknown scenario {args.scenario!r}; known: "
+                                     f"{', '.join(known)} (or 'all')")
+        result = run(args.scenario, **options)
+        _ran(args, result)
+        return 0 if result.error is None else 1
+    results = run_all(workers=args.workers, on_result=lambda result: _ran(args, result),
+                      on_interrupted=lambda scenario_id: print(
+                          f"{scenario_id:16} interrupted -> {args.out / scenario_id}"),
+                      **options)
+    summary = args.out / "summary.md"
+    print(f"\nsummary written to {summary}\n")
+    print(summary.read_text(encoding="utf-8").split("![")[0])
     return 1 if any(r.error is not None for r in results) else 0
-
-
-def _start_summary_plotting():
-    """While the workers start: the process that will draw the summary's figure 8."""
-    from .reporting import plot_process
-    plot_process.start()
 
 
 def _ran(args, result):
@@ -172,43 +118,29 @@ def _animate(args) -> int:
     return 0
 
 
-def _run_on_dask(args, package, tasks, outputs, step=None) -> list[dict]:
-    """Run ``tasks`` of a sweep or study on Dask into ``args.out``; every row of its runs.csv."""
-    from .master.scenario import claim_output
-    from .sweeps.sweep import run_sweep
-    _at_least_one("--workers", args.workers)
-    claim_output(args.out, outputs, force=True)  # writable; runs.csv is resumed
-    return run_sweep(package, tasks, args.out, args.stop_time, step, args.workers, args.scheduler)
-
-
 def _sweep(args) -> int:
-    from .ssp_io.package import list_scenarios
-    from .sweeps.sweep import parse_vary, sweep_tasks
-    from .reporting.adaptation_report import FIGURE
-    from .sweeps.sweep_report import write_sweep_summary
-    package = _package(args)
-    known = [s.id for s in list_scenarios(package)]
-    scenarios = [s.strip() for s in args.scenarios.split(",") if s.strip()]
-    unknown = [s for s in scenarios if s not in known]
-    if not scenarios or unknown:
-        raise ConfigurationError(f"unknown scenario {', '.join(map(repr, unknown))}; known: "
-                                 f"{', '.join(known)}")
-    varied = parse_vary(args.vary)
-    rows = _run_on_dask(args, package, sweep_tasks(scenarios, args.seeds, varied),
-                        ("summary.md", FIGURE), args.step)
-    summary = write_sweep_summary(rows, args.out, list(varied))
-    print(f"{len(rows)} runs in {args.out / 'runs.csv'}; summary written to {summary}\n")
+    from .api import sweep
+    from .sweeps.sweep import parse_vary
+    _at_least_one("--workers", args.workers)
+    scenario_ids = [s.strip() for s in args.scenarios.split(",") if s.strip()]
+    result = sweep(scenario_ids, seeds=args.seeds, vary=parse_vary(args.vary), ssp=args.ssp,
+                   build_dir=args.build_dir, fmi_version=args.fmi_version,
+                   stop_time=args.stop_time, step=args.step, workers=args.workers,
+                   scheduler=args.scheduler, out=args.out, progress=None)
+    summary = args.out / "summary.md"
+    print(f"{len(result.runs)} runs in {args.out / 'runs.csv'}; summary written to {summary}\n")
     print(summary.read_text(encoding="utf-8").split("## Every pair")[0])
     return 0
 
 
 def _study(args) -> int:
-    from .reporting.adaptation_report import FIGURE
-    from .sweeps.study import study_tasks, write_study_summary
-    rows = _run_on_dask(args, _package(args), study_tasks(args.seeds),
-                        ("summary.md", "claims.png", FIGURE))
-    summary = write_study_summary(rows, args.out, args.seeds, args.stop_time)
-    print(f"{len(rows)} runs in {args.out / 'runs.csv'}; summary written to {summary}\n")
+    from .api import study
+    _at_least_one("--workers", args.workers)
+    result = study(seeds=args.seeds, ssp=args.ssp, build_dir=args.build_dir,
+                   fmi_version=args.fmi_version, stop_time=args.stop_time,
+                   workers=args.workers, scheduler=args.scheduler, out=args.out, progress=None)
+    summary = args.out / "summary.md"
+    print(f"{len(result.runs)} runs in {args.out / 'runs.csv'}; summary written to {summary}\n")
     print(summary.read_text(encoding="utf-8").split("\n## ")[0])
     return 0
 

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
 import json
 import math
 from pathlib import Path
@@ -15,6 +14,7 @@ from .fmu_slave import FmuSlave
 from .real_time import RealTimePacer
 from ..reporting.metrics import RunParameters, compute_metrics
 from ..reporting.observers import CsvRecorder, MemoryRecorder, ProgressBar
+from ..results import RunResult
 from ..reporting import plot_process
 from ..ssp_io.package import Scenario, extract_ssp, read_scenarios
 from ..ssp_io.system_structure import read_ssd
@@ -48,19 +48,6 @@ def claim_output(folder: Path, ours, force: bool = False):
                                  f"{error.strerror or error}") from None
 
 
-@dataclass
-class RunResult:
-    """What a scenario run produced; ``error`` is set when it did not complete."""
-
-    scenario: str
-    folder: Path
-    metrics: dict
-    error: CosimError | None = None
-    files: list = field(default_factory=list)
-    recorder: MemoryRecorder | None = None
-    description: str = ""
-
-
 def component_parameters(structure, scenario: Scenario, overrides: dict) -> dict:
     """``{instance: {parameter: value}}``: the SSD's bindings, then the scenario, then overrides.
 
@@ -79,6 +66,18 @@ def component_parameters(structure, scenario: Scenario, overrides: dict) -> dict
                                          f"with an instance of {', '.join(parameters)}")
             parameters[instance][parameter] = value
     return parameters
+
+
+def output_units(slaves) -> dict:
+    """``{"instance.output": unit}`` of every output, from the model descriptions (a
+    variable's unit, else its declared type's, else ``""``)."""
+    units = {}
+    for slave in slaves:
+        for name in slave.output_names:
+            variable = slave.variables[name]
+            declared = getattr(variable.declaredType, "unit", None)
+            units[f"{slave.name}.{name}"] = variable.unit or declared or ""
+    return units
 
 
 def run_parameters(slaves, parameters: dict) -> RunParameters:
@@ -146,6 +145,7 @@ def simulate_scenario(package: Path, scenario_id: str, stop_time: float | None =
         parameters = component_parameters(structure, scenario, overrides or {})
         slaves = [FmuSlave(name, ssd.parent / component.source)
                   for name, component in structure.components.items()]
+        memory.units = {"time": "s", **output_units(slaves)}
         execution = Execution(slaves, structure.connections, structure.start_time,
                               stop_time if stop_time is not None else structure.stop_time,
                               step if step is not None else structure.step_size,
@@ -182,13 +182,28 @@ def _write_metrics(folder: Path, metrics: dict):
                                          encoding="utf-8")
 
 
-def run_scenario(package: Path, scenario_id: str, out: Path, stop_time: float | None = None,
+def _report(folder: Path, memory, metrics: dict, scenario, plot_separately: bool) -> list[Path]:
+    """Write ``metrics.json`` and the plots of a run into ``folder``; the files written."""
+    began = clock.perf_counter()
+    _write_metrics(folder, metrics)  # before the plots: whatever happens to them, it is kept
+    files = [f for f in (folder / "results.csv", folder / "metrics.json") if f.exists()]
+    if len(memory.table) > 1:
+        files += plot_process.plot_run(memory, folder, f"{scenario.id}: {scenario.description}",
+                                       plot_separately)
+    metrics["timings"]["report"] = clock.perf_counter() - began
+    _write_metrics(folder, metrics)
+    return files
+
+
+def run_scenario(package: Path, scenario_id: str, out: Path | None = None,
+                 stop_time: float | None = None,
                  step: float | None = None, algorithm: str = "gauss-seidel",
                  overrides: dict | None = None, csv_every: int = 1,
                  progress: bool | None = None, force: bool = False,
                  real_time: float | None = None, observers=(),
                  plot_separately: bool = True) -> RunResult:
-    """Run one scenario of ``package`` and write ``out/<id>/``: results.csv, metrics.json, plots.
+    """Run one scenario of ``package``; with ``out``, write ``out/<id>/``: results.csv,
+    metrics.json, plots.
 
     Parameters
     ----------
@@ -196,8 +211,9 @@ def run_scenario(package: Path, scenario_id: str, out: Path, stop_time: float | 
         The ``.ssp`` file.
     scenario_id : str
         A scenario of the package (see :func:`..ssp_io.package.list_scenarios`).
-    out : Path
-        Results folder; the run writes into ``out/<scenario_id>/``.
+    out : Path, optional
+        Results folder; the run writes into ``out/<scenario_id>/``.  Without, nothing is
+        written: the result holds what was recorded.
     stop_time, step : float, optional
         Override the SSD's default experiment [s].
     algorithm : str
@@ -205,7 +221,8 @@ def run_scenario(package: Path, scenario_id: str, out: Path, stop_time: float | 
     overrides : dict, optional
         ``{"instance.parameter": value}`` applied after the scenario.
     csv_every : int
-        Write every ``csv_every``-th communication point to ``results.csv`` (metrics use all).
+        Write every ``csv_every``-th communication point to ``results.csv`` and the result's
+        signals (the metrics use all).
     progress : bool, optional
         Show a progress bar (default: when the terminal is interactive).
     force : bool
@@ -237,27 +254,25 @@ def run_scenario(package: Path, scenario_id: str, out: Path, stop_time: float | 
     KeyboardInterrupt
         After writing the results of an interrupted run (``"status": "interrupted"``).
     """
-    folder = Path(out) / scenario_id
-    claim_output(folder, RESULT_FILES, force)
+    if csv_every < 1:
+        raise ConfigurationError(f"csv_every = {csv_every}: must be >= 1")
+    folder = None if out is None else Path(out) / scenario_id
+    if folder is not None:
+        claim_output(folder, RESULT_FILES, force)
     pacer = None if real_time is None else RealTimePacer(real_time)
     memory = MemoryRecorder()
-    observers = [CsvRecorder(folder / "results.csv", every=csv_every, source=memory),
-                 ProgressBar(scenario_id, disable=None if progress is None else not progress,
+    observers = [ProgressBar(scenario_id, disable=None if progress is None else not progress,
                              live=None if pacer is None else pacer.live), *observers]
-    if plot_separately:
-        observers.append(plot_process.StartsWithTheRun())
+    if folder is not None:
+        observers.insert(0, CsvRecorder(folder / "results.csv", every=csv_every, source=memory))
+        if plot_separately:
+            observers.append(plot_process.StartsWithTheRun())
     scenario, metrics, error, memory = simulate_scenario(package, scenario_id, stop_time, step,
                                                          algorithm, overrides, observers, pacer,
                                                          memory)
-    began = clock.perf_counter()
-    _write_metrics(folder, metrics)  # before the plots: whatever happens to them, it is kept
-    files = [f for f in (folder / "results.csv", folder / "metrics.json") if f.exists()]
-    if len(memory.table) > 1:
-        files += plot_process.plot_run(memory, folder, f"{scenario_id}: {scenario.description}",
-                                       plot_separately)
-    metrics["timings"]["report"] = clock.perf_counter() - began
-    _write_metrics(folder, metrics)
-    result = RunResult(scenario_id, folder, metrics, error, files, memory, scenario.description)
+    files = [] if folder is None else _report(folder, memory, metrics, scenario, plot_separately)
+    result = RunResult(scenario_id, folder, metrics, error, files, memory, scenario.description,
+                       csv_every)
     if metrics["status"] == INTERRUPTED:
         raise KeyboardInterrupt
     return result

@@ -28,11 +28,13 @@ def _fill_row(row, time, values):
 
 
 class MemoryRecorder:
-    """Keeps every ``every``-th point in a preallocated numpy array (for metrics and plots)."""
+    """Keeps every ``every``-th point in a preallocated numpy array (for metrics and plots);
+    ``units`` maps a column to its unit where the runner knows it."""
 
     def __init__(self, every: int = 1):
         self.every = every
         self.columns: list[str] = []
+        self.units: dict[str, str] = {}
         self._table = None
         self._rows = 0
 
@@ -62,13 +64,14 @@ class MemoryRecorder:
 
     def __reduce__(self):
         # The recorded rows only, not the rows preallocated for a run that stopped early.
-        return _recorded, (self.every, self.columns, self.table)
+        return _recorded, (self.every, self.columns, self.table, self.units)
 
 
-def _recorded(every: int, columns: list, table: np.ndarray) -> MemoryRecorder:
+def _recorded(every: int, columns: list, table: np.ndarray, units: dict) -> MemoryRecorder:
     """A :class:`MemoryRecorder` holding ``table`` (how one is unpickled)."""
     recorder = MemoryRecorder(every)
     recorder.columns = columns
+    recorder.units = units
     recorder._table = table
     recorder._rows = len(table)
     return recorder

@@ -128,9 +128,8 @@ class RunsFile:
 
     def __init__(self, path: Path, varied_names=(), conditions: bool = False, columns=None):
         self.path = path
-        self.columns = list(columns) if columns is not None else [
-            "key", *(["condition"] if conditions else []), "scenario", "seed", *varied_names,
-            *STATUS_COLUMNS, *METRIC_NAMES]
+        self.columns = (list(columns) if columns is not None
+                        else self.columns_of(varied_names, conditions))
         if path.exists():
             with open(path, newline="", encoding="utf-8") as stream:
                 header = next(csv.reader(stream), None)
@@ -141,6 +140,13 @@ class RunsFile:
             path.parent.mkdir(parents=True, exist_ok=True)
             with open(path, "w", newline="", encoding="utf-8") as stream:
                 csv.writer(stream).writerow(self.columns)
+
+    @staticmethod
+    def columns_of(varied_names=(), conditions: bool = False) -> list[str]:
+        """The columns of ``runs.csv``: the run's key (a study: its condition), scenario,
+        seed, varied values, status and metrics."""
+        return ["key", *(["condition"] if conditions else []), "scenario", "seed",
+                *varied_names, *STATUS_COLUMNS, *METRIC_NAMES]
 
     def rows(self) -> list[dict]:
         with open(self.path, newline="", encoding="utf-8") as stream:
@@ -155,26 +161,43 @@ class RunsFile:
                                          for c in self.columns])
 
 
-def run_sweep(package: Path, tasks: list, out: Path, stop_time=None, step=None,
+def run_sweep(package: Path, tasks: list, out: Path | None, stop_time=None, step=None,
               workers: int | None = None, scheduler: str | None = None,
               progress: bool | None = None) -> list[dict]:
-    """Run the tasks not yet in ``out/runs.csv`` on Dask; returns every row of the file.
+    """Run the tasks (those not yet in ``out/runs.csv``) on Dask; returns every row.
 
     Parameters
     ----------
+    out : Path or None
+        Where ``runs.csv`` and ``workers.csv`` are streamed (and resumed from); None keeps
+        the rows in memory only.
     workers : int, optional
         Worker processes of the local cluster (default: one per core this process may use).
     scheduler : str, optional
         Address of an existing Dask scheduler; then ``workers`` is not used.
+    progress : bool, optional
+        Show a progress bar (default: when the terminal is interactive).
+
+    Returns
+    -------
+    list of dict
+        With ``out``, the rows of ``runs.csv`` as text; without, the rows as the runs gave
+        them (typed, the ``runs.csv`` columns only), in the order they finished.
     """
     from dask.distributed import Client, LocalCluster, as_completed
 
     from ..master.concurrent_runs import default_workers
 
     varied_names = [name for name, _ in tasks[0].varied] if tasks else []
-    runs = RunsFile(out / "runs.csv", varied_names, any(t.condition for t in tasks))
-    workers_file = RunsFile(out / "workers.csv", columns=WORKER_COLUMNS)
-    done = runs.finished()
+    conditions = any(t.condition for t in tasks)
+    if out is None:
+        runs, workers_file, done = None, None, set()
+        columns = RunsFile.columns_of(varied_names, conditions)
+        kept = []
+    else:
+        runs = RunsFile(out / "runs.csv", varied_names, conditions)
+        workers_file = RunsFile(out / "workers.csv", columns=WORKER_COLUMNS)
+        done = runs.finished()
     pending = [t for t in tasks if t.key not in done]
     if pending:
         cluster = None
@@ -192,12 +215,15 @@ def run_sweep(package: Path, tasks: list, out: Path, stop_time=None, step=None,
                        unit="run", disable=None if progress is None else not progress)
             for future in as_completed(futures):
                 row = future.result()
-                runs.append(row)
-                workers_file.append(row)
+                if runs is None:
+                    kept.append({c: row.get(c) for c in columns})
+                else:
+                    runs.append(row)
+                    workers_file.append(row)
                 bar.update(1)
             bar.close()
         finally:
             client.close()
             if cluster is not None:
                 cluster.close()
-    return runs.rows()
+    return kept if runs is None else runs.rows()
