@@ -1,5 +1,6 @@
 """Start-up of the commands a user types first: ``cosim --help``, ``cosim list``,
-``cosim describe``, each a fresh process (best and median of ``--repeats``).  Target: ≤ 0.3 s.
+``cosim describe``, and ``import flexible_robot_cosim`` (the Python API), each a fresh process
+(best and median of ``--repeats``).  Target: ≤ 0.3 s.
 
     python benchmarks/cli_startup.py [--build-dir build] [--repeats 7]
 """
@@ -36,6 +37,8 @@ def main():
                 "cosim list": [cosim, "list", "--build-dir", str(args.build_dir)],
                 "cosim describe Estimator": [cosim, "describe", "Estimator", "--build-dir",
                                              str(args.build_dir)],
+                "import flexible_robot_cosim": [sys.executable, "-c",
+                                                "import flexible_robot_cosim"],
                 "python -c pass (the interpreter alone)": [sys.executable, "-c", "pass"]}
     print(f"start-up, {args.repeats} fresh processes each (target <= {TARGET_S} s):")
     for label, command in commands.items():
