@@ -1,4 +1,4 @@
-"""The ``cosim`` command line."""
+"""The ``cosim`` command line: a layer over the Python API (:mod:`.api`)."""
 
 from __future__ import annotations
 
@@ -9,13 +9,15 @@ import sys
 import warnings
 import traceback
 
-from .api import DEFAULT_BUILD_DIR, fmu_folder, package_path, scenarios
+from .api import DEFAULT_BUILD_DIR, fmu_folder, scenarios
 from .checking import HANG_TIMEOUT
 from .errors import ConfigurationError, CosimError, OpenInputsWarning, StandaloneRunError
 from .packaging.fmu_build import FMI_VERSIONS, FMU_SOURCES
 
 # Each command imports what it needs when it runs (fmpy, numpy, matplotlib, scipy and dask
 # take a second to import): 'cosim --help', 'list' and 'describe' start in a fraction of it.
+# The commands are a layer over the Python API (.api): parse, call, print.
+
 
 def _build(args) -> int:
     from .api import build
@@ -35,10 +37,6 @@ def _built_fmu(args) -> Path:
     if not fmu.exists():
         raise ValueError(f"{fmu} does not exist: run 'cosim build' first")
     return fmu
-
-
-def _package(args) -> Path:
-    return package_path(args.ssp, args.build_dir, args.fmi_version)
 
 
 def _export(args) -> int:

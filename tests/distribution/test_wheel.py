@@ -39,6 +39,7 @@ def test_the_wheel_holds_one_namespace_with_every_module_and_the_data(wheel):
     expected = {f"{NAMESPACE}/{path.relative_to(ROOT)}" for top in ("orchestrator", "fmus", "ssp")
                 for path in (ROOT / top).rglob("*")
                 if path.is_file() and "__pycache__" not in path.parts}
+    expected.add(f"{NAMESPACE}/__init__.py")  # the Python API
     assert expected <= set(names), sorted(expected - set(names))
 
 
@@ -74,6 +75,14 @@ def test_the_installed_wheel_builds_lists_and_runs_from_another_directory(wheel,
     assert here.returncode == 0, here.stderr
     assert ((work / "results" / "baseline" / "results.csv").read_bytes()
             == (tmp_path / "here" / "baseline" / "results.csv").read_bytes())
+    # The Python API from the wheel: the same run, the same numbers.
+    api = subprocess.run([str(venv / "bin" / "python"), "-c",
+                          "import flexible_robot_cosim as cosim; "
+                          "r = cosim.run('baseline', stop_time=1.0, build_dir='out'); "
+                          "print(r.status, repr(r.metrics['rms_tracking_error']))"],
+                         cwd=work, env=clean_environment(), capture_output=True, text=True)
+    assert api.returncode == 0, api.stderr
+    assert api.stdout.split() == ["completed", repr(metrics["rms_tracking_error"])]
     # cosim check from the wheel: its probes ship in the package, the checkout is not there.
     checked = cosim("check", "out/fmus3/SquareTrajectory.fmu", "--sequences", "5", "--json",
                     "check.json")
