@@ -11,7 +11,8 @@ The Python API (the ``cosim`` command is a layer over it)::
 :func:`build`, :func:`scenarios`, :func:`run`, :func:`run_all`, :func:`sweep` and :func:`study`
 write nothing unless given ``out`` and show no progress bar unless asked; they return a
 :class:`RunResult` (or a list of them) or a :class:`SweepResult`, and raise the errors below
-(:class:`ConfigurationError` for bad input, before anything runs).  Importing this package
+(:class:`ConfigurationError` for bad input, before any step; :class:`OpenInputsWarning` is a
+warning).  Importing this package
 imports neither numpy, scipy, matplotlib nor dask: each call imports what it needs.
 
 The repository's folders are its subpackages: ``flexible_robot_cosim.orchestrator`` (the
@@ -21,9 +22,11 @@ master), ``.fmus`` (the FMUs' sources) and ``.ssp`` (the system structure and sc
 from .orchestrator import __version__
 from .orchestrator.api import build, run, run_all, scenarios, study, sweep
 from .orchestrator.errors import (AlgebraicLoopError, ConfigurationError, CosimError,
-                                  FmuCallError, FmuDiscard, FmuFailure, ParametersRefused)
+                                  FmuCallError, FmuDiscard, FmuFailure, OpenInputsWarning,
+                                  ParametersRefused)
 from .orchestrator.results import RunResult, SweepResult
 
 __all__ = ["__version__", "build", "scenarios", "run", "run_all", "sweep", "study",
            "RunResult", "SweepResult", "CosimError", "ConfigurationError", "FmuCallError",
-           "FmuDiscard", "FmuFailure", "ParametersRefused", "AlgebraicLoopError"]
+           "FmuDiscard", "FmuFailure", "ParametersRefused", "AlgebraicLoopError",
+           "OpenInputsWarning"]

@@ -43,6 +43,11 @@ def build(build_dir: str | Path = DEFAULT_BUILD_DIR, models=None,
     -------
     list of Path
         The FMUs, then the SSP packages, written.
+
+    Raises
+    ------
+    ValueError
+        For an unknown model name.
     """
     from .packaging.fmu_build import FMI_VERSIONS, build_all
     from .ssp_io.package import pack_ssp
@@ -78,7 +83,18 @@ def package_path(ssp: str | Path | None = None, build_dir: str | Path = DEFAULT_
 
 
 def scenarios(ssp=None, build_dir=DEFAULT_BUILD_DIR, fmi_version: int = 2) -> list:
-    """The scenarios of a package: a list of ``Scenario`` (``id``, ``description``)."""
+    """The scenarios of a package.
+
+    Parameters
+    ----------
+    ssp, build_dir, fmi_version
+        As :func:`run`.
+
+    Returns
+    -------
+    list of Scenario
+        Each with ``id`` (what :func:`run` takes), ``description`` and its ``parameters``.
+    """
     from .ssp_io.package import list_scenarios
     return list_scenarios(package_path(ssp, build_dir, fmi_version))
 
@@ -138,14 +154,14 @@ def run(scenario: str, *, ssp=None, build_dir=DEFAULT_BUILD_DIR, fmi_version: in
         clock; the metrics gain the deadline statistics.
     record_every : int
         Keep every n-th communication point in the signals (and ``results.csv``); the metrics
-        use every point.
+        use every point (default 1: every point).
     out : str or Path, optional
         Write ``out/<scenario>/``: ``results.csv``, ``metrics.json`` and the plots (default:
         nothing is written).
     force : bool
-        Replace the results of an earlier run in ``out/<scenario>/``.
+        Replace the results of an earlier run in ``out/<scenario>/`` (default: refused).
     progress : bool or None
-        Show a progress bar (None: when the terminal is interactive).
+        Show a progress bar (default False; None: when the terminal is interactive).
 
     Returns
     -------
@@ -158,8 +174,8 @@ def run(scenario: str, *, ssp=None, build_dir=DEFAULT_BUILD_DIR, fmi_version: in
     ConfigurationError
         For bad input, before any step.
     KeyboardInterrupt
-        On Ctrl-C, after the run stopped at a communication point (with ``out``, its results
-        up to there are written).
+        On Ctrl-C, after the run stopped at a communication point: with ``out``, its results
+        up to there are written; without, they are lost.
     """
     from .master.scenario import run_scenario
     package = package_path(ssp, build_dir, fmi_version)
@@ -250,22 +266,29 @@ def _start_summary_plotting():
     plot_process.start()
 
 
-def _dask_rows(package, tasks, out, stop_time, step, workers, scheduler, progress):
+def _dask_rows(package, tasks, out, stop_time, step, workers, scheduler, progress, outputs):
+    """Run the tasks; this call's rows, typed as :func:`.results.typed_row` types the rows
+    of ``runs.csv``, in the order of ``tasks``, and every row of ``out/runs.csv``."""
     from .master.scenario import claim_output
+    from .results import typed_row
     from .sweeps.sweep import run_sweep
     _at_least_one("workers", workers)
     if out is not None:
-        claim_output(out, (), force=True)  # writable; runs.csv is resumed
-    return run_sweep(package, tasks, out, stop_time, step, workers, scheduler, progress)
+        claim_output(out, outputs, force=True)  # writable, summaries removed; runs.csv resumed
+    rows = run_sweep(package, tasks, out, stop_time, step, workers, scheduler, progress)
+    # In memory, each value as runs.csv would hold it (str of a float is its repr), so that
+    # the rows are the same with and without ``out``.
+    by_key = {row["key"]: typed_row({k: "" if v is None else str(v) for k, v in row.items()})
+              for row in rows}
+    return [by_key[t.key] for t in tasks if t.key in by_key], rows
 
 
-def _sweep_result(rows, tasks, claims, out):
-    from .results import SweepResult, typed_row
+def _sweep_result(typed, tasks, claims, out):
+    from .results import SweepResult
     from .sweeps.sweep import RunsFile
     varied = [name for name, _ in tasks[0].varied] if tasks else []
-    columns = RunsFile.columns_of(varied, any(t.condition for t in tasks))
-    typed = [typed_row(row) if out is not None else row for row in rows]
-    return SweepResult(typed, columns, claims, out)
+    return SweepResult(typed, RunsFile.columns_of(varied, any(t.condition for t in tasks)),
+                       claims, out)
 
 
 def sweep(scenario_ids, *, seeds: int = 10, vary: dict | None = None, ssp=None,
@@ -279,7 +302,7 @@ def sweep(scenario_ids, *, seeds: int = 10, vary: dict | None = None, ssp=None,
     scenario_ids : str or list of str
         The scenarios.
     seeds : int
-        Noise seeds 1 … ``seeds`` (``plant.seed``) per combination.
+        Noise seeds 1 … ``seeds`` (``plant.seed``) per combination (default 10).
     vary : dict, optional
         ``{"instance.parameter": [v1, v2, ...]}``: every combination is run.
     workers : int, optional
@@ -296,27 +319,37 @@ def sweep(scenario_ids, *, seeds: int = 10, vary: dict | None = None, ssp=None,
     Returns
     -------
     SweepResult
-        ``runs`` (one typed dict per run), ``table`` (structured array), ``claims`` (the
-        tracking and vibration claims at 95 %), ``folder``, ``to_pandas()``.
+        ``runs`` (one typed dict per run of this call, in task order: scenario, varied
+        values, seed), ``table`` (structured array), ``claims`` (the tracking and vibration
+        claims at 95 %, on this call's runs), ``folder``, ``to_pandas()``.
 
     Raises
     ------
     ConfigurationError
-        For an unknown scenario, ``seeds`` below 1 or an output folder of another sweep.
+        For an unknown scenario, ``seeds`` below 1 or an output folder of another sweep.  A
+        varied parameter an FMU does not have, or refuses, fails each of its runs (a row with
+        its status and message) rather than the call.
+    KeyboardInterrupt
+        On Ctrl-C: the runs in progress are dropped; with ``out``, every finished run is in
+        ``runs.csv``, and a call again with the same ``out`` resumes.
     """
+    from .reporting.adaptation_report import FIGURE
     from .sweeps.sweep import SEED_PARAMETER, sweep_tasks
-    from .sweeps.sweep_report import claims, write_sweep_summary
+    from .sweeps.sweep_report import claims
     package = package_path(ssp, build_dir, fmi_version)
     ids = _known(package, scenario_ids)
+    _at_least_one("seeds", seeds)
     vary = {name: list(values) for name, values in (vary or {}).items()}
     if SEED_PARAMETER in vary:
         raise ConfigurationError(f"vary {SEED_PARAMETER}: the seeds are set with seeds")
     tasks = sweep_tasks(ids, seeds, vary)
     out = None if out is None else Path(out)
-    rows = _dask_rows(package, tasks, out, stop_time, step, workers, scheduler, progress)
+    typed, rows = _dask_rows(package, tasks, out, stop_time, step, workers, scheduler, progress,
+                             ("summary.md", FIGURE))
     if out is not None:
+        from .sweeps.sweep_report import write_sweep_summary
         write_sweep_summary(rows, out, list(vary))
-    return _sweep_result(rows, tasks, claims(rows, list(vary)), out)
+    return _sweep_result(typed, tasks, claims(typed, list(vary)), out)
 
 
 def study(*, seeds: int = 10, ssp=None, build_dir=DEFAULT_BUILD_DIR, fmi_version: int = 2,
@@ -338,13 +371,20 @@ def study(*, seeds: int = 10, ssp=None, build_dir=DEFAULT_BUILD_DIR, fmi_version
     -------
     SweepResult
         Its ``claims`` are ``{condition: [(claim, test, verdict, numbers), ...]}``.
+
+    Raises
+    ------
+    ConfigurationError
+        For ``seeds`` below 1 or an output folder of another sweep.
     """
+    from .reporting.adaptation_report import FIGURE
     from .sweeps.study import condition_claims, study_tasks, write_study_summary
     package = package_path(ssp, build_dir, fmi_version)
     _at_least_one("seeds", seeds)
     tasks = study_tasks(seeds)
     out = None if out is None else Path(out)
-    rows = _dask_rows(package, tasks, out, stop_time, None, workers, scheduler, progress)
+    typed, rows = _dask_rows(package, tasks, out, stop_time, None, workers, scheduler, progress,
+                             ("summary.md", "claims.png", FIGURE))
     if out is not None:
         write_study_summary(rows, out, seeds, stop_time)
-    return _sweep_result(rows, tasks, condition_claims(rows), out)
+    return _sweep_result(typed, tasks, condition_claims(typed), out)

@@ -48,7 +48,6 @@ def _export(args) -> int:
 
 
 def _list(args) -> int:
-    from .api import scenarios
     for scenario in scenarios(args.ssp, args.build_dir, args.fmi_version):
         print(f"{scenario.id:16} {scenario.description}")
     return 0
@@ -70,10 +69,6 @@ def _run(args) -> int:
                    step=args.step, algorithm=args.algorithm, real_time=args.real_time,
                    record_every=args.csv_every, out=args.out, force=args.force, progress=None)
     if args.scenario != "all":
-        known = [s.id for s in scenarios(args.ssp, args.build_dir, args.fmi_version)]
-        if args.scenario not in known:
-            raise ConfigurationError(f"unknown scenario {args.scenario!r}; known: "
-                                     f"{', '.join(known)} (or 'all')")
         result = run(args.scenario, **options)
         _ran(args, result)
         return 0 if result.error is None else 1

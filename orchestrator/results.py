@@ -70,7 +70,7 @@ class RunResult:
     @property
     def units(self) -> dict:
         """``{column: unit}`` of :attr:`signals`, from the FMUs' model descriptions (``s`` for
-        ``time``; ``1`` for a dimensionless variable)."""
+        ``time``; ``""`` for a variable that declares none)."""
         return {} if self.recorder is None else dict(self.recorder.units)
 
     @property
@@ -80,22 +80,28 @@ class RunResult:
         Returns
         -------
         numpy.ndarray
-            One float64 field per column of ``results.csv`` (``time`` [s], then
+            A new array: one float64 field per column of ``results.csv`` (``time`` [s], then
             ``instance.variable`` in the FMUs' units), one element per recorded point (every
             :attr:`record_every`-th communication point); the units are also in
-            ``signals.dtype.metadata["units"]``.
+            ``signals.dtype.metadata["units"]``.  Empty for a run that failed before its
+            first point.
         """
         import numpy as np
 
         columns = [] if self.recorder is None else self.recorder.columns
         dtype = np.dtype([(c, "f8") for c in columns], metadata={"units": self.units})
-        if self.recorder is None:
+        if not columns or not len(self.recorder.table):
             return np.empty(0, dtype=dtype)
-        table = np.ascontiguousarray(self.recorder.table[::self.record_every])
+        table = self.recorder.table[::self.record_every].copy()
         return table.view(dtype).reshape(len(table))
 
     def to_pandas(self):
-        """:attr:`signals` as a ``pandas.DataFrame`` (units in ``frame.attrs["units"]``).
+        """:attr:`signals` as a ``pandas.DataFrame``.
+
+        Returns
+        -------
+        pandas.DataFrame
+            One row per recorded point; the units in ``frame.attrs["units"]``.
 
         Raises
         ------
@@ -130,9 +136,11 @@ class SweepResult:
     Attributes
     ----------
     runs : list of dict
-        One per run, the columns of ``runs.csv`` typed (:func:`typed_row`): ``key``,
-        ``scenario``, ``seed``, the varied parameters (a study: ``condition``), the status
-        and every metric (SI units; None where it could not be computed).
+        One per run of the call, in task order, the columns of ``runs.csv`` typed as
+        :func:`typed_row` types them (the same with and without ``out``): ``key``,
+        ``scenario``, ``seed``, the varied parameters (a study: ``condition``), the status,
+        ``status_time`` [s], ``error`` and every metric (SI units, see the README's metrics
+        tables; None where it could not be computed).
     columns : list of str
         The columns, in the order of ``runs.csv``.
     claims : list or dict
@@ -150,8 +158,14 @@ class SweepResult:
 
     @property
     def table(self):
-        """:attr:`runs` as a numpy structured array: text columns as unicode strings,
-        numbers as float64 (NaN where None)."""
+        """:attr:`runs` as a numpy structured array.
+
+        Returns
+        -------
+        numpy.ndarray
+            One element per run; text columns (:data:`TEXT_COLUMNS`) as unicode strings,
+            every other column as float64 (NaN where None).
+        """
         import numpy as np
 
         def cell(run, column):
@@ -168,6 +182,11 @@ class SweepResult:
 
     def to_pandas(self):
         """:attr:`table` as a ``pandas.DataFrame``.
+
+        Returns
+        -------
+        pandas.DataFrame
+            One row per run.
 
         Raises
         ------

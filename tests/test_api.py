@@ -12,22 +12,26 @@ import pytest
 
 import flexible_robot_cosim as cosim
 from flexible_robot_cosim.orchestrator.cli import main
+from flexible_robot_cosim.orchestrator.sweeps.sweep import sweep_tasks
 from flexible_robot_cosim.orchestrator.sweeps.sweep_report import claims
 
 STOP = 0.3
 TIMING = {"wall_time", "real_time_factor"}
 
 
-def test_a_run_gives_the_commands_results_csv_to_the_byte(ssp_package, tmp_path, monkeypatch):
+def test_a_run_gives_the_commands_results_csv_to_the_byte(ssp_package, tmp_path, monkeypatch,
+                                                          capfd):
     options = ["--stop-time", "0.5", "--csv-every", "7", "--algorithm", "jacobi", "--set",
                "controller.Kn=25"]
     assert main(["run", "fls-lqg-flaekf", "--ssp", str(ssp_package), "--out", str(tmp_path),
                  *options]) == 0
     monkeypatch.chdir(tmp_path / "fls-lqg-flaekf")  # nothing else written beside the files
     before = sorted(os.listdir())
+    capfd.readouterr()
     result = cosim.run("fls-lqg-flaekf", ssp=ssp_package, stop_time=0.5, record_every=7,
                        algorithm="jacobi", overrides={"controller.Kn": 25.0})
     assert sorted(os.listdir()) == before and result.folder is None
+    assert capfd.readouterr().err == ""  # no progress bar unless asked
     signals = result.signals
     # The header is written by the csv module (its line ends in CR LF), the rows in LF.
     text = ",".join(signals.dtype.names) + "\r\n" + "".join(
@@ -36,7 +40,7 @@ def test_a_run_gives_the_commands_results_csv_to_the_byte(ssp_package, tmp_path,
     assert len(signals) == 72  # points 0, 7, …, 497 of 500
     assert result.status == "completed" and result.error is None
     units = signals.dtype.metadata["units"]
-    assert units == result.units and units["time"] == "s"
+    assert units["time"] == "s"
     assert (units["plant.theta1"], units["plant.delta1"], units["controller.tau1"]) == (
         "rad", "m", "N.m")
     assert set(units) == set(signals.dtype.names)
@@ -54,6 +58,20 @@ def test_run_all_in_memory_on_workers_gives_each_run_as_alone(ssp_package):
     assert results[1].metrics["rms_tracking_error"] == alone.metrics["rms_tracking_error"]
 
 
+def test_the_fmi_version_picks_the_fmi3_package_and_its_runs_are_the_same(ssp_package,
+                                                                          ssp_package3, build_dir):
+    two = cosim.run("lqg-flaekf", build_dir=build_dir, stop_time=STOP)
+    three = cosim.run("lqg-flaekf", build_dir=build_dir, fmi_version=3, stop_time=STOP)
+    assert two.signals.tobytes() == three.signals.tobytes()  # bit-identical, as the README says
+    assert two.units == three.units
+
+
+def test_a_run_that_recorded_nothing_has_empty_signals():
+    from flexible_robot_cosim.orchestrator.reporting.observers import MemoryRecorder
+    failed = cosim.RunResult("pid", None, {"status": "failed"}, recorder=MemoryRecorder())
+    assert failed.signals.shape == (0,) and failed.status == "failed"
+
+
 def _typed(text, column):
     if column in ("key", "condition", "scenario", "status", "error"):
         return text or None
@@ -69,6 +87,8 @@ def test_a_sweep_equals_the_commands_runs_csv(ssp_package, tmp_path):
     result = cosim.sweep(["lqg-ekf", "lqg-flaekf"], seeds=2, vary={"controller.Ks": [10, 15]},
                          stop_time=STOP, workers=2, ssp=ssp_package)
     assert result.folder is None and len(result.runs) == len(written) == 8
+    assert [r["key"] for r in result.runs] == [t.key for t in sweep_tasks(
+        ["lqg-ekf", "lqg-flaekf"], 2, {"controller.Ks": [10, 15]})]  # in task order
     assert result.columns == list(next(iter(written.values())))
     for run in result.runs:
         row = written[run["key"]]
@@ -82,6 +102,13 @@ def test_a_sweep_equals_the_commands_runs_csv(ssp_package, tmp_path):
     assert np.all(table["seed"] >= 1) and np.all(np.isnan(table["lambda_mean"]))  # no FLS
     assert result.claims == claims(list(written.values()), ["controller.Ks"])
     assert [c for c, *_ in result.claims] == ["The FLAEKF is better than the EKF"]
+    # With out=, the rows come back from runs.csv, typed the same.
+    kept = cosim.sweep(["lqg-ekf", "lqg-flaekf"], seeds=2, vary={"controller.Ks": [10, 15]},
+                       stop_time=STOP, workers=2, ssp=ssp_package, out=tmp_path / "api")
+    assert kept.folder == tmp_path / "api" and (kept.folder / "summary.md").exists()
+    untimed = [{k: v for k, v in r.items() if k not in TIMING} for r in result.runs]
+    assert [{k: v for k, v in r.items() if k not in TIMING} for r in kept.runs] == untimed
+    assert isinstance(kept.runs[0]["controller.Ks"], float) and kept.runs[0]["seed"] == 1
 
 
 def test_importing_the_package_imports_nothing_heavy():

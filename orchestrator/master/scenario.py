@@ -35,7 +35,7 @@ def claim_output(folder: Path, ours, force: bool = False):
     earlier = sorted(name for name in ours if (folder / name).exists())
     if earlier and not force:
         raise ConfigurationError(f"{folder} already holds results ({', '.join(earlier)}): use "
-                                 "--force to replace them, or another --out")
+                                 "--force (force=True) to replace them, or another --out")
     try:
         folder.mkdir(parents=True, exist_ok=True)
         for name in earlier:

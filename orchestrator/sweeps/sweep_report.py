@@ -17,14 +17,9 @@ from pathlib import Path
 import numpy as np
 from scipy import stats
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-
-from ..reporting.claims import VIBRATION_CLAIMS, criterion  # noqa: E402
-from ..reporting.metrics import ADAPTATION_NAMES, METRIC_NAMES  # noqa: E402
-from ..reporting.adaptation_report import adaptation_section, adaptation_summary  # noqa: E402
+from ..reporting.adaptation_report import adaptation_section, adaptation_summary
+from ..reporting.claims import VIBRATION_CLAIMS, criterion
+from ..reporting.metrics import ADAPTATION_NAMES, METRIC_NAMES
 
 #: The metrics compared pair by pair (λ and α are described per scenario instead: see
 #: :mod:`..reporting.adaptation_report`).
@@ -149,6 +144,10 @@ def tracking_claims(rows, varied_names=()):
 
 
 def _box_plots(rows, scenarios, out: Path) -> list[Path]:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
     files = []
     for metric in COMPARED:
         data = [[float(r[metric]) for r in _completed(rows)
