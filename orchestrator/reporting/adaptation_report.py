@@ -101,7 +101,7 @@ def adaptation_lines(summary: dict, group_title: str | None = "condition") -> li
     sets = " / ".join(LAMBDA_SET_SHARES)
     lines = ["## How the FLS and the FLAEKF acted", "",
              f"Over the completed runs of each row: λ's mean (of the runs' means) and range "
-             f"(lowest and highest of any run); the time λ spends {ABOVE}, its nominal band "
+             f"(lowest and highest of any run); the time λ spends above its nominal band "
              f"{BAND} (from λ(0, 0) = {low}, no deflection, to {high}, where its output sets "
              f"ZERO and PM cross; inside it the FLS scales the control law by a gain between "
              f"Ks/{low.denominator} and Ks/{high.denominator}); the time share each of the "
