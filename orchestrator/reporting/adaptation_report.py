@@ -23,14 +23,12 @@ FIGURE = "adaptation_distributions.png"
 BAND_EXIT_SHARE = 0.05
 
 
-def _fraction(value: float) -> str:
-    return str(Fraction(value).limit_denominator(100))
-
-
+#: λ's nominal band as fractions: 1/6 and 1/4.
+LOW, HIGH = (Fraction(v).limit_denominator(100) for v in LAMBDA_BAND)
 #: λ's nominal band as the summaries write it: [1/6, 1/4].
-BAND = f"[{_fraction(LAMBDA_BAND[0])}, {_fraction(LAMBDA_BAND[1])}]"
+BAND = f"[{LOW}, {HIGH}]"
 #: "above 1/4".
-ABOVE = f"above {_fraction(LAMBDA_BAND[1])}"
+ABOVE = f"above {HIGH}"
 
 
 def _values(rows, metric):
@@ -97,14 +95,13 @@ def adaptation_lines(summary: dict, group_title: str | None = "condition") -> li
     of its nominal band (the table without a group column for ``group_title`` None)."""
     if not summary:
         return []
-    low, high = (Fraction(v).limit_denominator(100) for v in LAMBDA_BAND)
     sets = " / ".join(LAMBDA_SET_SHARES)
     lines = ["## How the FLS and the FLAEKF acted", "",
              f"Over the completed runs of each row: λ's mean (of the runs' means) and range "
              f"(lowest and highest of any run); the time λ spends above its nominal band "
-             f"{BAND} (from λ(0, 0) = {low}, no deflection, to {high}, where its output sets "
+             f"{BAND} (from λ(0, 0) = {LOW}, no deflection, to {HIGH}, where its output sets "
              f"ZERO and PM cross; inside it the FLS scales the control law by a gain between "
-             f"Ks/{low.denominator} and Ks/{high.denominator}); the time share each of the "
+             f"Ks/{LOW.denominator} and Ks/{HIGH.denominator}); the time share each of the "
              f"FLS's output sets ({sets}) fires most strongly, recomputed from the deflections "
              "with the run's Kn by the FMU's rule base; α's mean and range where the FLAEKF "
              "runs (α = 1 is the EKF).", "",
