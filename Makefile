@@ -9,7 +9,7 @@ STAMP := $(VENV)/.installed
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -e '.[test]'
+	$(BIN)/python -m pip install --quiet --no-compile -e '.[test]'
 	touch $(STAMP)
 
 install: $(STAMP)
@@ -27,14 +27,15 @@ sweep: build
 study: build
 	$(BIN)/cosim study --seeds 10 --out study
 
-# The suite runs on TEST_WORKERS processes (pytest-xdist): about 9 minutes on 2 cores, 14 on one.
+# The suite runs on TEST_WORKERS processes (pytest-xdist; an idle worker takes tests another has
+# not started) and prints its 15 slowest tests: see the README's "Tests and FMI conformance".
 TEST_WORKERS ?= 2
 
 test: install
-	$(BIN)/python -m pytest -n $(TEST_WORKERS) --dist loadgroup
+	$(BIN)/python -m pytest -n $(TEST_WORKERS) --dist worksteal --durations=15
 
 test-fast: install
-	$(BIN)/python -m pytest -n $(TEST_WORKERS) --dist loadgroup -m "not slow"
+	$(BIN)/python -m pytest -n $(TEST_WORKERS) --dist worksteal -m "not slow"
 
 bench: build
 	$(BIN)/python benchmarks/plant_step.py
@@ -50,6 +51,7 @@ bench: build
 	$(BIN)/python benchmarks/soak.py
 	$(BIN)/python benchmarks/native_hosts.py
 	$(BIN)/python benchmarks/check_sequences.py
+	$(BIN)/python benchmarks/long_forms.py
 
 clean:
 	rm -rf build results sweep study .pytest_cache

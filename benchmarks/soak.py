@@ -14,7 +14,7 @@ and at the end of each worker).
 
     python benchmarks/soak.py [--runs 1000] [--sweep-tasks 200] [--json]
 
-``--json`` prints part 1's checkpoints as one JSON object instead (the test of 50 runs uses it).
+``--json`` prints part 1's checkpoints as one JSON object instead (the test of 20 runs uses it).
 """
 
 from __future__ import annotations

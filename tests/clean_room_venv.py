@@ -35,6 +35,11 @@ def fmu_requirements(fmus) -> list[str]:
     return sorted(lines)
 
 
+#: How the suite's venvs install: quietly, and without compiling every module of every package
+#: to bytecode first (half of an install's time; a module is compiled when it is imported).
+PIP_INSTALL = ("--quiet", "--no-compile")
+
+
 def clean_environment() -> dict:
     """This process's environment without what would put other code on ``sys.path``."""
     env = {k: v for k, v in os.environ.items()
@@ -64,11 +69,6 @@ class CleanRoom:
                                         f"\n{result.stdout}\n{result.stderr}")
 
 
-#: Set to the folder of a clean room already made (by a parent test run: test_across_cpus.py)
-#: to use it instead of making another.
-REUSED = "COSIM_TESTS_CLEAN_ROOM"
-
-
 def clean_room_in(folder: Path) -> CleanRoom:
     """The clean room :func:`make_clean_room` made in ``folder``."""
     return CleanRoom(folder / "venv" / "bin" / "python", folder / "harness")
@@ -79,7 +79,7 @@ def make_clean_room(folder: Path, fmus) -> CleanRoom:
     subprocess.run([sys.executable, "-m", "venv", str(folder / "venv")], check=True)
     python = folder / "venv" / "bin" / "python"
     packages = [*fmu_requirements(fmus), *(f"{name}=={version(name)}" for name in IMPORTERS)]
-    installed = subprocess.run([str(python), "-m", "pip", "install", "--quiet", *packages],
+    installed = subprocess.run([str(python), "-m", "pip", "install", *PIP_INSTALL, *packages],
                                env=clean_environment(), capture_output=True, text=True)
     assert installed.returncode == 0, installed.stderr
     for package in (HARNESS, PROBES):

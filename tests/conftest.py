@@ -1,18 +1,20 @@
-"""Session fixtures: the FMUs of both FMI versions are built once per test session into a
-temporary folder, and the clean room they are checked in is made once per session.  And,
-where ``COSIM_TESTS_ROUND_OTHERWISE=1`` (the second run of test_across_cpus.py),
-every ``numerics`` test runs with the elementary functions rounded as on another CPU."""
+"""Session fixtures: the FMUs of both FMI versions, their SSP packages and the clean room they
+are checked in, each made once per pytest run and shared by its xdist workers
+(:mod:`tests.shared_artefacts`).  And, where ``COSIM_TESTS_ROUND_OTHERWISE=1`` (the second
+run of test_across_cpus.py), every ``numerics`` test runs with the elementary functions
+rounded as on another CPU."""
 
 import os
-from pathlib import Path
 
 import pytest
 
 from flexible_robot_cosim.orchestrator.packaging.fmu_build import build_all
 from flexible_robot_cosim.orchestrator.ssp_io.package import pack_ssp
 
-from .clean_room_venv import REUSED, clean_room_in, make_clean_room
+from .clean_room_venv import clean_room_in, make_clean_room
+from .hosts.c_host import compile_host
 from .other_rounding import ROUND_OTHERWISE, rounding_otherwise
+from .shared_artefacts import made_once
 
 
 @pytest.fixture(autouse=True)
@@ -26,20 +28,26 @@ def _rounding_as_on_another_cpu(request):
 
 @pytest.fixture(scope="session")
 def build_dir(tmp_path_factory):
-    """The session's build folder (BUILD/fmus, BUILD/fmus3, BUILD/ssp, as ``cosim build``)."""
-    return tmp_path_factory.mktemp("build")
+    """The run's build folder, as ``cosim build`` writes it: BUILD/fmus and BUILD/fmus3 (every
+    FMU of each FMI version), BUILD/ssp/FlexibleRobot.ssp and FlexibleRobot-fmi3.ssp."""
+    def build(folder):
+        build_all(folder / "fmus")
+        build_all(folder / "fmus3", fmi_version=3)
+        pack_ssp(folder / "fmus", folder / "ssp" / "FlexibleRobot.ssp")
+        pack_ssp(folder / "fmus3", folder / "ssp" / "FlexibleRobot-fmi3.ssp")
+    return made_once(tmp_path_factory, "build", build)
 
 
 @pytest.fixture(scope="session")
 def built_fmus(build_dir):
     """Paths of every freshly built FMI 2.0 FMU, by model name."""
-    return {fmu.stem: fmu for fmu in build_all(build_dir / "fmus")}
+    return {fmu.stem: fmu for fmu in sorted((build_dir / "fmus").glob("*.fmu"))}
 
 
 @pytest.fixture(scope="session")
 def built_fmus3(build_dir):
     """Paths of every freshly built FMI 3.0 FMU (the Model Exchange plant too), by model name."""
-    return {fmu.stem: fmu for fmu in build_all(build_dir / "fmus3", fmi_version=3)}
+    return {fmu.stem: fmu for fmu in sorted((build_dir / "fmus3").glob("*.fmu"))}
 
 
 @pytest.fixture(scope="session")
@@ -49,22 +57,39 @@ def fmus_by_version(built_fmus, built_fmus3):
 
 
 @pytest.fixture(scope="session")
-def ssp_package(built_fmus, build_dir):
-    """The SSP package packed from the session's FMI 2.0 FMUs (BUILD/ssp/FlexibleRobot.ssp)."""
-    return pack_ssp(build_dir / "fmus", build_dir / "ssp" / "FlexibleRobot.ssp")
+def ssp_package(build_dir):
+    """The SSP package of the run's FMI 2.0 FMUs (BUILD/ssp/FlexibleRobot.ssp)."""
+    return build_dir / "ssp" / "FlexibleRobot.ssp"
 
 
 @pytest.fixture(scope="session")
-def ssp_package3(built_fmus3, build_dir):
+def ssp_package3(build_dir):
     """The same system with the FMI 3.0 FMUs (BUILD/ssp/FlexibleRobot-fmi3.ssp)."""
-    return pack_ssp(build_dir / "fmus3", build_dir / "ssp" / "FlexibleRobot-fmi3.ssp")
+    return build_dir / "ssp" / "FlexibleRobot-fmi3.ssp"
 
 
 @pytest.fixture(scope="session")
 def clean_room(built_fmus, built_fmus3, tmp_path_factory):
-    """A venv with fmpy, libcosimpy and the FMUs' requirements only (see tests/clean_room_venv.py);
-    the one of the parent test run where it says so (``COSIM_TESTS_CLEAN_ROOM``)."""
-    if os.environ.get(REUSED):
-        return clean_room_in(Path(os.environ[REUSED]))
-    return make_clean_room(tmp_path_factory.mktemp("clean_room"),
-                           [*built_fmus.values(), *built_fmus3.values()])
+    """A venv with fmpy, libcosimpy and the FMUs' requirements only (see tests/clean_room_venv.py)."""
+    folder = made_once(tmp_path_factory, "clean_room", lambda folder: make_clean_room(
+        folder, [*built_fmus.values(), *built_fmus3.values()]))
+    return clean_room_in(folder)
+
+
+@pytest.fixture(scope="session")
+def c_hosts(tmp_path_factory):
+    """The C importer (tests/hosts/fmi_host.c) compiled for FMI 2.0 and for FMI 3.0, by version."""
+    folder = made_once(tmp_path_factory, "c_hosts", lambda folder: [
+        compile_host(folder, version) for version in (2, 3)])
+    return {version: folder / f"fmi{version}_host" for version in (2, 3)}
+
+
+@pytest.fixture(scope="session")
+def full_runs(ssp_package, tmp_path_factory):
+    """The folder ``cosim run all`` writes for the six scenarios in full (42 s each, on two
+    workers), made once per run: FOLDER/<scenario>/results.csv, metrics.json, FOLDER/summary.md."""
+    def run_all(folder):
+        from flexible_robot_cosim.orchestrator.cli import main
+        assert main(["run", "all", "--ssp", str(ssp_package), "--out", str(folder),
+                     "--force"]) == 0
+    return made_once(tmp_path_factory, "full_runs", run_all)

@@ -17,6 +17,7 @@ README's numbers.
 
 from __future__ import annotations
 
+import json
 import os
 import re
 import subprocess
@@ -27,8 +28,8 @@ import pytest
 
 from flexible_robot_cosim.orchestrator.master.scenario import run_scenario
 
-from .clean_room_venv import REUSED
 from .other_rounding import ROUND_OTHERWISE, rounding_otherwise
+from .shared_artefacts import SHARED, shared_root
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -51,12 +52,13 @@ def _pytest(*arguments, env=None) -> subprocess.CompletedProcess:
 
 @pytest.mark.slow
 def test_the_numerical_tests_pass_at_numpys_baseline_with_elementary_functions_rounded_otherwise(
-        clean_room):
+        build_dir, clean_room, tmp_path_factory):
     collected = re.search(r"(\d+)/\d+ tests collected", _pytest("--collect-only").stdout)
     assert collected, "no numerics test collected"
     disabled = dispatched_here()
+    # the child run takes this run's FMUs and clean room instead of making its own
     env = {**os.environ, "NPY_DISABLE_CPU_FEATURES": " ".join(disabled), ROUND_OTHERWISE: "1",
-           REUSED: str(clean_room.harness_root.parent)}  # this run's clean room: 23 s saved
+           SHARED: str(shared_root(tmp_path_factory))}
     probe = "from tests.test_across_cpus import dispatched_here; print(*dispatched_here())"
     still = subprocess.run([sys.executable, "-c", probe], cwd=ROOT, env=env, capture_output=True,
                            text=True, check=True).stdout.split()
@@ -72,16 +74,16 @@ TABLE = {"rms_tracking_error": 3, "max_tracking_error": 3, "rms_deflection": 3}
 
 
 @pytest.mark.slow
-def test_a_scenario_rounded_otherwise_keeps_the_readmes_numbers(ssp_package, tmp_path):
+def test_a_scenario_rounded_otherwise_keeps_the_readmes_numbers(ssp_package, full_runs, tmp_path):
     """fls-lqg-flaekf (every FMU at work), 42 s: its results.csv moves, its metrics by
     rounding only (42,000 steps of rounding, N·ε = 9e-12 relative: 1e-9 allowed), the
-    table's digits not at all."""
-    here = run_scenario(ssp_package, "fls-lqg-flaekf", tmp_path / "here", progress=False)
+    table's digits not at all.  Here: the run's ``cosim run all`` (``full_runs``)."""
+    here = json.loads((full_runs / "fls-lqg-flaekf" / "metrics.json").read_text())
     with rounding_otherwise():
         there = run_scenario(ssp_package, "fls-lqg-flaekf", tmp_path / "there", progress=False)
-    assert (tmp_path / "here" / "fls-lqg-flaekf" / "results.csv").read_bytes() \
+    assert (full_runs / "fls-lqg-flaekf" / "results.csv").read_bytes() \
         != (tmp_path / "there" / "fls-lqg-flaekf" / "results.csv").read_bytes()
     for name, digits in TABLE.items():
-        mine, theirs = here.metrics[name], there.metrics[name]
+        mine, theirs = here[name], there.metrics[name]
         assert abs(theirs - mine) <= 1e-9 * abs(mine), (name, mine, theirs)
         assert round(theirs, digits) == round(mine, digits), (name, mine, theirs)

@@ -165,6 +165,27 @@ class _Fmi3Calls(_Calls):
         self.slave.enterInitializationMode(startTime=start, stopTime=stop)
 
 
+def _drop_pythonfmu_guard(library) -> None:
+    """Reset pythonfmu's interpreter guard now, where the binary has one.
+
+    pythonfmu and pythonfmu3 keep a static ``shared_ptr`` to an interpreter guard that their
+    library's unload hook (``finalizePythonInterpreter``, run by ``_dl_fini`` at process
+    exit) resets after the C++ runtime has already destroyed it: a use-after-free (valgrind:
+    "Invalid read ... in finalizePythonInterpreter", a block freed in ``__run_exit_handlers``)
+    that now and then aborts a Python process at its normal exit with ``corrupted
+    double-linked list`` (exit -6), after every result was written.  In a process that runs
+    Python already the guard neither starts nor stops anything, so it is dropped right after
+    each instantiation, as the self-contained FMUs' native layer does; the hook then finds
+    nothing to reset.  An FMU without the function is left alone.
+    """
+    try:
+        drop = library.finalizePythonInterpreter
+    except AttributeError:
+        return
+    drop.restype = None
+    drop()
+
+
 class FmuSlave:
     """One FMU instance: parameters, initialisation, batched inputs/outputs, steps.
 
@@ -236,6 +257,7 @@ class FmuSlave:
         finally:
             if len(sys.path) == entries + 1:
                 self._path_entry = sys.path[0]
+            _drop_pythonfmu_guard(self._slave.dll)
         self._instantiated = True
         # The functions fmpy loaded and typed, called directly in the hot path.
         self._set_real, self._get_real = self._calls.set_real, self._calls.get_real

@@ -12,7 +12,9 @@ check needs: the cross-check pair ``input_csv``/``reference_csv``, ``start_value
 
 from __future__ import annotations
 
+import json
 import math
+import traceback
 
 import numpy as np
 from fmpy.fmi1 import FMICallException
@@ -119,6 +121,23 @@ def bad_parameter(spec):
                 raise AssertionError("a step with a refused parameter was not discarded")
     assert f"bad_parameter: invalid parameter {name} = {value!r}" in errors, errors
     assert f"refused: invalid parameter {name} = {value!r}" in instance.messages(FMI2_STATUS_ERROR)
+
+
+def bad_parameters(spec):
+    """:func:`bad_parameter` for each ``[name, value]`` of ``spec["pairs"]``, one after another
+    in this process; writes ``{"name=value": "" or what failed}`` to ``spec["out"]`` (JSON)."""
+    failures = {}
+    for name, value in spec["pairs"]:
+        try:
+            bad_parameter({**spec, "name": name, "value": value})
+        except Exception:  # an assertion, or an FMI call that failed: this pair's verdict
+            failures[f"{name}={value!r}"] = traceback.format_exc()
+        else:
+            failures[f"{name}={value!r}"] = ""
+    with open(spec["out"], "w", encoding="utf-8") as stream:
+        json.dump(failures, stream)
+    failed = [pair for pair, failure in failures.items() if failure]
+    assert not failed, f"not refused as they should be: {', '.join(failed)}"
 
 
 def parameter_fixed_in_initialisation(spec):
@@ -236,5 +255,6 @@ def run_ended(spec):
 
 
 CHECKS = {check.__name__: check for check in (
-    cross_check, two_instances, seeds, bad_parameter, parameter_fixed_in_initialisation,
+    cross_check, two_instances, seeds, bad_parameter, bad_parameters,
+    parameter_fixed_in_initialisation,
     non_finite_input, run_ended, builds_side_by_side, ssp_in_libcosim)}

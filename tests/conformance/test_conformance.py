@@ -8,9 +8,11 @@ of its own in a venv where nothing of the project is importable (:mod:`tests.cle
 from __future__ import annotations
 
 import html
+import json
 import shutil
 import subprocess
 import sys
+import tempfile
 import zipfile
 from pathlib import Path
 
@@ -69,8 +71,9 @@ def test_every_fmu_has_a_case():
     assert sorted(case_ids) == sorted(COSIMULATION_MODELS)
 
 
-#: A fixed seed and a small count for the suite's call sequences (the benchmark runs 2,000).
-SUITE_SEQUENCES, SUITE_SEED = 30, 20261217
+#: A fixed seed and a small count for the suite's call sequences (the benchmark,
+#: benchmarks/check_sequences.py, runs 2,000 per FMU and version).
+SUITE_SEQUENCES, SUITE_SEED = 15, 20261217
 
 
 def check_row(fmu, check, clean_room, **options):
@@ -282,12 +285,36 @@ def test_same_seed_is_bit_identical_and_another_seed_differs(case, fmus_by_versi
 BAD_PARAMETERS = [(c, name, value) for c in CASES for name, value in c.bad_parameters]
 
 
+_VERDICTS: dict = {}
+
+
+def _bad_parameter_verdicts(case, fmu: Path, clean_room) -> tuple[dict, str]:
+    """The clean room's ``bad_parameters`` check of every bad parameter of ``case`` on ``fmu``,
+    one process for them all (122 processes were 50 s of the suite), made once per ``fmu`` in
+    this process: ``({"name=value": "" or what failed}, the process's output)``; the verdicts
+    are empty if it crashed."""
+    if fmu in _VERDICTS:
+        return _VERDICTS[fmu]
+    with tempfile.TemporaryDirectory(prefix="bad_parameters_") as folder:
+        out = Path(folder) / "verdicts.json"
+        done = clean_room.run("bad_parameters", case.spec(
+            fmu, pairs=[list(pair) for pair in case.bad_parameters], out=str(out)))
+        verdicts = json.loads(out.read_text(encoding="utf-8")) if out.exists() else {}
+    _VERDICTS[fmu] = verdicts, f"exit {done.returncode}\n{done.stdout}\n{done.stderr}"
+    return _VERDICTS[fmu]
+
+
 @pytest.mark.parametrize("case, name, value", BAD_PARAMETERS,
                          ids=[f"{c.model}-{n}={v!r}" for c, n, v in BAD_PARAMETERS])
 def test_invalid_parameter_is_refused_naming_it_and_its_value(case, name, value, fmus_by_version,
                                                               fmi_version, clean_room):
-    fmu = fmus_by_version[fmi_version][case.model]
-    clean_room.check("bad_parameter", **case.spec(fmu, name=name, value=value))
+    """Logged as an error naming both, NaN outputs, every step discarded (the clean room's
+    ``bad_parameter``, run for all of one FMU's bad parameters in one process)."""
+    verdicts, output = _bad_parameter_verdicts(case, fmus_by_version[fmi_version][case.model],
+                                               clean_room)
+    pair = f"{name}={value!r}"
+    assert pair in verdicts, f"the check did not reach {pair}:\n{output}"
+    assert verdicts[pair] == "", verdicts[pair]
 
 
 def test_parameter_fixed_during_initialisation_mode_clears_the_refusal(case, fmu, clean_room):

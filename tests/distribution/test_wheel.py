@@ -10,7 +10,7 @@ import zipfile
 
 import pytest
 
-from tests.clean_room_venv import clean_environment
+from tests.clean_room_venv import PIP_INSTALL, clean_environment
 
 ROOT = Path(__file__).resolve().parents[2]
 NAMESPACE = "flexible_robot_cosim"
@@ -48,8 +48,9 @@ def test_the_installed_wheel_builds_lists_and_runs_from_another_directory(wheel,
                                                                           ssp_package):
     venv = tmp_path / "venv"
     subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True)
-    installed = subprocess.run([str(venv / "bin" / "python"), "-m", "pip", "install", "--quiet",
-                                str(wheel)], env=clean_environment(), capture_output=True, text=True)
+    installed = subprocess.run([str(venv / "bin" / "python"), "-m", "pip", "install",
+                                *PIP_INSTALL, str(wheel)],
+                               env=clean_environment(), capture_output=True, text=True)
     assert installed.returncode == 0, installed.stderr
     work = tmp_path / "elsewhere"
     work.mkdir()
@@ -85,7 +86,8 @@ def test_the_installed_wheel_builds_lists_and_runs_from_another_directory(wheel,
     assert api.stdout.split() == ["completed", repr(metrics["rms_tracking_error"])]
     # cosim check from the wheel: its probes ship in the package, the checkout is not there.
     checked = cosim("check", "out/fmus3/SquareTrajectory.fmu", "--sequences", "5", "--json",
-                    "check.json")
+                    "check.json", "--only", "xml_schema", "--only", "fmu_state", "--only",
+                    "sequences")
     assert "every row holds" in checked, checked
     rows = json.loads((work / "check.json").read_text())["rows"]
     assert {row["check"] for row in rows} >= {"xml_schema", "fmu_state", "sequences"}

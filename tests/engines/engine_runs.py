@@ -24,9 +24,15 @@ from flexible_robot_cosim.orchestrator.ssp_io.package import extract_ssp
 from flexible_robot_cosim.orchestrator.ssp_io.system_structure import read_ssd
 from flexible_robot_cosim.orchestrator.checking.fmu_probes.driving import read_csv
 from flexible_robot_cosim.orchestrator.checking.fmu_probes.instance import open_instance
+from tests.long_forms import short_or_long
 
 STEP = 1e-3
 STEP_NS = 1_000_000
+#: Simulated seconds of a whole-system comparison: 3 s in the suite, the full 42 s in the
+#: long form (``make bench``).  Both engines and our master are driven by the same FMUs from
+#: the first step, so the comparison's tolerance holds from the start; the long form shows
+#: the last-bit time differences stay bounded over the whole square.
+SYSTEM_STOP_TIME = short_or_long(3.0, 42.0)
 
 #: Recorded variables compared between engines: plant states and tip (no feedthrough),
 #: and the feedthrough outputs of the estimator and the controller.

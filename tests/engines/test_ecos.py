@@ -14,9 +14,10 @@ from ecospy import EcosSimulation, EcosSimulationStructure  # noqa: E402
 
 from flexible_robot_cosim.orchestrator.master.scenario import run_scenario  # noqa: E402
 from tests.conformance.cases import CASES  # noqa: E402
+from tests.long_forms import long_form, short_or_long  # noqa: E402
 
-from .engine_runs import (STEP, SYSTEM_VARIABLES, cross_check_table, fmpy_set_step_read,  # noqa: E402
-                          scenario_parameters)
+from .engine_runs import (STEP, SYSTEM_STOP_TIME, SYSTEM_VARIABLES, cross_check_table,  # noqa: E402
+                          fmpy_set_step_read, scenario_parameters)
 
 STEPS_ALONE = 300
 #: Outputs that depend on their FMU's inputs at the same instant: ecos reads them after it
@@ -60,13 +61,14 @@ def test_each_fmu_alone_in_ecos_equals_the_same_fmu_through_fmpy(case, fmus_by_v
 
 
 @pytest.mark.slow
+@long_form
 @pytest.mark.parametrize("version", [2, 3], ids=["fmi2", "fmi3"])
 @pytest.mark.parametrize("scenario", ["baseline", "fls-lqg-flaekf"])
 def test_the_ssp_in_ecos_equals_our_master_in_jacobi_mode(ssp_package, ssp_package3, tmp_path,
                                                           scenario, version):
     """Plant variables equal at every step (measured: exactly); the controller's one sample
     later (see FEEDTHROUGH_PREFIXES); 1e-9 relative allowed.  The FMI 3.0 package
-    (FlexibleRobot-fmi3.ssp) the same way."""
+    (FlexibleRobot-fmi3.ssp) the same way.  SYSTEM_STOP_TIME: 3 s (42 s in the long form)."""
     ssp_package = {2: ssp_package, 3: ssp_package3}[version]
     simulation = EcosSimulation(step_size=STEP, ssp_path=str(ssp_package))
     for name, value in scenario_parameters(ssp_package, scenario).items():
@@ -74,12 +76,14 @@ def test_the_ssp_in_ecos_equals_our_master_in_jacobi_mode(ssp_package, ssp_packa
     assert simulation.init(0.0)
     identifiers = [n.replace(".", "::") for n in SYSTEM_VARIABLES]
     rows = [[simulation.get_real(i) for i in identifiers]]
-    for _ in range(42_000):
+    for _ in range(round(SYSTEM_STOP_TIME / STEP)):
         simulation.step(1)
         rows.append([simulation.get_real(i) for i in identifiers])
     simulation.terminate()
     theirs = np.array(rows)
-    ours = run_scenario(ssp_package, scenario, tmp_path, algorithm="jacobi", progress=False)
+    ours = run_scenario(ssp_package, scenario, tmp_path, stop_time=SYSTEM_STOP_TIME,
+                        algorithm="jacobi", progress=False)
+    assert ours.recorder.column("time").shape == (theirs.shape[0],)
     filtering = scenario_parameters(ssp_package, scenario)["estimator.mode"] != 0
     for j, name in enumerate(SYSTEM_VARIABLES):
         if filtering and name.startswith("estimator."):

@@ -15,8 +15,10 @@ from libcosimpy.CosimSlave import CosimLocalSlave  # noqa: E402
 from flexible_robot_cosim.orchestrator.master.scenario import run_scenario  # noqa: E402
 from tests.conformance.cases import CASES  # noqa: E402
 
-from .engine_runs import (STEP_NS, SYSTEM_VARIABLES, align, cross_check_table,  # noqa: E402
-                          fmpy_set_step_read, scenario_parameters)
+from tests.long_forms import long_form  # noqa: E402
+
+from .engine_runs import (STEP_NS, SYSTEM_STOP_TIME, SYSTEM_VARIABLES, align,  # noqa: E402
+                          cross_check_table, fmpy_set_step_read, scenario_parameters)
 
 log_output_level(CosimLogLevel.ERROR)
 STEPS_ALONE = 300
@@ -81,15 +83,19 @@ def _libcosim_system(package, scenario_id, stop_time):
 
 
 @pytest.mark.slow
+@long_form
 @pytest.mark.parametrize("scenario", ["baseline", "fls-lqg-flaekf"])
 def test_the_ssp_in_libcosim_equals_our_master_in_jacobi_mode(ssp_package, tmp_path, scenario):
-    """Same file, same parameters, 42 s at 1 ms: equal to 1e-9 relative (measured: ~1e-12)."""
-    samples = _libcosim_system(ssp_package, scenario, 42.0)
-    ours = run_scenario(ssp_package, scenario, tmp_path, algorithm="jacobi", progress=False)
+    """Same file, same parameters, SYSTEM_STOP_TIME (3 s; 42 s in the long form) at 1 ms:
+    equal to 1e-9 relative (measured: ~1e-12)."""
+    samples = _libcosim_system(ssp_package, scenario, SYSTEM_STOP_TIME)
+    ours = run_scenario(ssp_package, scenario, tmp_path, stop_time=SYSTEM_STOP_TIME,
+                        algorithm="jacobi", progress=False)
     assert ours.metrics["status"] == "completed"
     our_times = ours.recorder.column("time")
+    steps = round(SYSTEM_STOP_TIME * 1e9 / STEP_NS)
     for name, (times, _, values) in samples.items():
-        assert len(times) >= 41_990, name
+        assert len(times) >= steps - 10, name
         mine, theirs = align(np.array(times) / 1e9, values, our_times, ours.recorder.column(name))
         scale = 1.0 + np.abs(mine).max()
         assert np.abs(mine - theirs).max() <= 1e-9 * scale, name

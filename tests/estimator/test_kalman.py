@@ -10,6 +10,7 @@ from scipy.stats import chi2
 from flexible_robot_cosim.fmus.estimator import (MODE_EKF, MODE_FLAEKF, MODE_NONE, OUTPUT_NAMES,
                                                  FilterParameters, PriorEstimate, StateEstimator)
 from flexible_robot_cosim.fmus.shared.rigid_arm import RigidArm, RigidArmParameters
+from tests.long_forms import long_form, short_or_long
 
 
 H = 1e-3
@@ -134,12 +135,15 @@ def test_alpha_rises_under_a_5_sigma_bias_and_falls_back_after_it():
     assert alpha[stop + 300:stop + 500].max() < before + 0.01
 
 
-def test_covariance_stays_symmetric_positive_definite_over_100000_steps():
+@long_form
+def test_covariance_stays_symmetric_positive_definite_over_a_long_run():
+    """10,000 steps (10 s at 1 ms, checked every 1,000); 100,000 in the long form."""
+    steps = short_or_long(10_000, 100_000)
     rng = np.random.default_rng(9)
     estimator = StateEstimator()
     x = PriorEstimate().as_state()
-    noise = rng.standard_normal((100_000, 4)) * SIGMA_V
-    for k in range(100_000):
+    noise = rng.standard_normal((steps, 4)) * SIGMA_V
+    for k in range(steps):
         z = tuple(np.add(x, noise[k]))
         estimator.estimate(z)
         if k % 1000 == 0:

@@ -180,7 +180,7 @@ def test_the_forced_response_converges_as_the_communication_step_shrinks():
 def test_the_disturbance_per_unit_time_does_not_depend_on_the_communication_step(h):
     """θ₁ is cyclic (no gravity), so its momentum p₁ = (M q̇)₁ integrates τ₁ + w₁ exactly:
     with w held at std σw·√(h₀/h) over each step h, Var p₁(T) = σw² h₀ T whatever h."""
-    sigma_w, stop = 0.5, 0.4
+    sigma_w, stop = 0.5, 0.2  # two steps of the longest h
     momenta = []
     for seed in range(300):
         plant = FlexibleRobotPlant(noise=NoiseParameters(sigma_w=sigma_w, sigma_theta=0.0,

@@ -13,7 +13,7 @@ import pytest
 from flexible_robot_cosim.orchestrator.packaging.export import export, python_environment
 from flexible_robot_cosim.orchestrator.master.scenario import run_scenario
 
-from .c_host import compile_host, run_host, single_config, system_config
+from .c_host import run_host, single_config, system_config
 
 #: Constant inputs of each FMU alone (the trajectory has none).
 HELD = {"FlexibleRobot": {"tau1": 20.0, "tau2": -5.0},
@@ -26,16 +26,9 @@ HELD = {"FlexibleRobot": {"tau1": 20.0, "tau2": -5.0},
 START = {"FuzzyController": {"fls": True, "lqg": True}}
 
 
-@pytest.fixture(scope="module")
-def hosts(tmp_path_factory):
-    """The host compiled for FMI 2.0 and for FMI 3.0, by version."""
-    folder = tmp_path_factory.mktemp("host")
-    return {version: compile_host(folder, version) for version in (2, 3)}
-
-
 @pytest.fixture
-def host(hosts):
-    return hosts[2]
+def host(c_hosts):
+    return c_hosts[2]
 
 
 def _table(stdout):
@@ -44,11 +37,11 @@ def _table(stdout):
 
 @pytest.mark.parametrize("version", [2, 3], ids=["fmi2", "fmi3"])
 @pytest.mark.parametrize("model", sorted(HELD))
-def test_each_fmu_alone_in_the_c_host_equals_fmpy(hosts, fmus_by_version, tmp_path, model,
+def test_each_fmu_alone_in_the_c_host_equals_fmpy(c_hosts, fmus_by_version, tmp_path, model,
                                                   version):
     fmu = fmus_by_version[version][model]
     config, outputs = single_config(fmu, tmp_path, START.get(model, {}), HELD[model], 500)
-    result = run_host(hosts[version], config)
+    result = run_host(c_hosts[version], config)
     assert result.returncode == 0, result.stderr
     ours = _table(result.stdout)
     reference = fmpy.simulate_fmu(str(fmu), stop_time=0.5, step_size=1e-3, output_interval=1e-3,
@@ -60,13 +53,13 @@ def test_each_fmu_alone_in_the_c_host_equals_fmpy(hosts, fmus_by_version, tmp_pa
 
 @pytest.mark.parametrize("version", [2, 3], ids=["fmi2", "fmi3"])
 def test_the_closed_loop_in_the_c_host_is_bit_identical_to_our_jacobi_master(
-        hosts, ssp_package, ssp_package3, tmp_path, version):
+        c_hosts, ssp_package, ssp_package3, tmp_path, version):
     """The four FMUs, the SSD's connections and the baseline's parameters, Jacobi, 1 ms, 2 s:
     every output of every FMU equal to `cosim run baseline --algorithm jacobi --stop-time 2`
     (FMI 3.0: the same with `--fmi-version 3`)."""
     ssp_package = {2: ssp_package, 3: ssp_package3}[version]
     config, columns = system_config(ssp_package, "baseline", tmp_path, 2.0)
-    result = run_host(hosts[version], config)
+    result = run_host(c_hosts[version], config)
     assert result.returncode == 0, result.stderr
     ours = _table(result.stdout)
     assert ours.shape == (2001, 1 + len(columns))

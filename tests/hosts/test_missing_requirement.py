@@ -36,11 +36,10 @@ import uuid
 import pytest
 
 from flexible_robot_cosim.orchestrator.packaging.export import python_environment
-from tests.clean_room_venv import clean_environment
-from tests.hosts.c_host import compile_host, run_host, single_config
+from tests.clean_room_venv import PIP_INSTALL, clean_environment
+from tests.hosts.c_host import run_host, single_config
 from tests.hosts.test_c_host import HELD, START
-
-pytestmark = pytest.mark.xdist_group("missing_requirement")  # one worker makes the venvs
+from tests.shared_artefacts import made_once
 
 VERSIONS = pytest.mark.parametrize("version", [2, 3], ids=["fmi2", "fmi3"])
 #: A missing module and a lean FMU that needs it (resources/requirements.txt).
@@ -62,33 +61,39 @@ def _site_packages(venv: Path) -> Path:
     return next((venv / "lib").glob("python3*/site-packages"))
 
 
-def _venv(venv: Path, packages: list[str], lacking: str) -> Path:
-    """A fresh venv at ``venv`` holding ``packages`` (from PyPI), checked to lack ``lacking``."""
+def _make_venv(venv: Path, packages: list[str]) -> None:
     subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True)
-    python = venv / "bin" / "python"
     if packages:
-        installed = subprocess.run([str(python), "-m", "pip", "install", "--quiet", *packages],
+        installed = subprocess.run([str(venv / "bin" / "python"), "-m", "pip", "install",
+                                    *PIP_INSTALL, *packages],
                                    env=clean_environment(), capture_output=True, text=True)
         assert installed.returncode == 0, installed.stderr
+
+
+def _venv(tmp_path_factory, name: str, packages: list[str], lacking: str) -> Path:
+    """A fresh venv holding ``packages`` (from PyPI), made once per run, checked to lack
+    ``lacking``."""
+    venv = made_once(tmp_path_factory, name, lambda f: _make_venv(f / "venv", packages)) / "venv"
+    python = venv / "bin" / "python"
     lacks = subprocess.run([str(python), "-c", f"import {lacking}"], env=clean_environment(),
                            capture_output=True)
     assert lacks.returncode != 0, f"the venv has {lacking}"
     return venv
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture(scope="session")
 def lacking_scipy(tmp_path_factory):
     """A venv with numpy and, where this process has it, ecospy, both at this process's
     versions. It has no scipy: ecospy requires nothing."""
     packages = [f"numpy=={version('numpy')}",
                 *([f"ecospy=={version('ecospy')}"] if HAS_ECOSPY else [])]
-    return _venv(tmp_path_factory.mktemp("lacking_scipy") / "venv", packages, "scipy")
+    return _venv(tmp_path_factory, "lacking_scipy", packages, "scipy")
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture(scope="session")
 def lacking_numpy(tmp_path_factory):
     """A bare venv: pip and nothing else."""
-    return _venv(tmp_path_factory.mktemp("lacking_numpy") / "venv", [], "numpy")
+    return _venv(tmp_path_factory, "lacking_numpy", [], "numpy")
 
 
 @pytest.fixture(scope="module")
@@ -117,12 +122,6 @@ def _native_environment(python_home: Path, venv: Path, lacking: str) -> dict:
     return environment
 
 
-@pytest.fixture(scope="module")
-def hosts(tmp_path_factory):
-    folder = tmp_path_factory.mktemp("host")
-    return {version: compile_host(folder, version) for version in (2, 3)}
-
-
 def test_fmpy_requires_numpy_so_only_a_native_host_can_lack_it():
     """``pip show fmpy`` lists numpy under Requires, so a venv with fmpy always has numpy.
     The C host's test below covers numpy's absence instead."""
@@ -134,14 +133,14 @@ def test_fmpy_requires_numpy_so_only_a_native_host_can_lack_it():
 @VERSIONS
 @MISSING
 def test_in_the_c_host_a_missing_requirement_is_logged_and_gives_no_instance_exit_1(
-        hosts, python_home, fmus_by_version, tmp_path, request, missing, model, version):
+        c_hosts, python_home, fmus_by_version, tmp_path, request, missing, model, version):
     """The lean FMU is given the venv that lacks the module. The FMU logs the missing module
     and returns a NULL instance. The host reports the failed instantiation and exits 1: no
     signal, nothing stepped."""
     venv = request.getfixturevalue(f"lacking_{missing}")
     config, _ = single_config(fmus_by_version[version][model], tmp_path,
                               START.get(model, {}), HELD[model], 10)
-    result = run_host(hosts[version], config, _native_environment(python_home, venv, missing))
+    result = run_host(c_hosts[version], config, _native_environment(python_home, venv, missing))
     assert result.returncode == 1, (result.returncode, result.stderr[-3000:])
     assert f"No module named '{missing}'" in result.stderr, result.stderr[-3000:]
     assert "Instantiate of alone failed" in result.stderr, result.stderr[-3000:]

@@ -4,6 +4,7 @@ import pytest
 
 from flexible_robot_cosim.orchestrator.cli import main
 from flexible_robot_cosim.orchestrator.master.scenario import run_scenario
+from tests.long_forms import long_form, short_or_long
 
 
 def _recorded(package, scenario, folder, stop_time, algorithm="gauss-seidel"):
@@ -23,12 +24,14 @@ def test_one_second_through_fmi3_is_bit_identical_to_fmi2(ssp_package, ssp_packa
 
 
 @pytest.mark.slow
+@long_form
 @pytest.mark.parametrize("scenario", ["baseline", "fls-lqg-flaekf"])
-def test_the_full_run_through_fmi3_is_bit_identical_to_fmi2(ssp_package, ssp_package3, tmp_path,
+def test_a_longer_run_through_fmi3_is_bit_identical_to_fmi2(ssp_package, ssp_package3, tmp_path,
                                                             scenario):
-    """Every recorded variable, every step of 42 s."""
-    assert (_recorded(ssp_package, scenario, tmp_path / "fmi2", None)
-            == _recorded(ssp_package3, scenario, tmp_path / "fmi3", None))
+    """Every recorded variable, every step of 3 s (of the full 42 s in the long form)."""
+    stop_time = short_or_long(3.0, None)
+    assert (_recorded(ssp_package, scenario, tmp_path / "fmi2", stop_time)
+            == _recorded(ssp_package3, scenario, tmp_path / "fmi3", stop_time))
 
 
 def test_cosim_run_takes_the_fmi3_package_by_version(ssp_package3, tmp_path, capsys):

@@ -117,13 +117,13 @@ def test_figure_8_keeps_every_panel_title_inside_the_figure(ssp_package):
 
 
 @pytest.mark.slow
-def test_all_scenarios_in_full_and_fls_tracks_better_than_baseline(ssp_package, tmp_path, capsys):
-    assert main(["run", "all", "--ssp", str(ssp_package), "--out", str(tmp_path)]) == 0
-    metrics = {s: json.loads((tmp_path / s / "metrics.json").read_text()) for s in SCENARIOS}
+def test_all_scenarios_in_full_and_fls_tracks_better_than_baseline(full_runs):
+    """``cosim run all`` (the run's ``full_runs``, which exits 0)."""
+    metrics = {s: json.loads((full_runs / s / "metrics.json").read_text()) for s in SCENARIOS}
     assert all(m["status"] == "completed" and m["simulated_time"] == 42.0 for m in metrics.values())
     baseline = metrics["baseline"]["rms_tracking_error"]
     for fls in ("fls-lqg-ekf", "fls-lqg-flaekf"):
         assert metrics[fls]["rms_tracking_error"] < baseline
-    summary = (tmp_path / "summary.md").read_text()
+    summary = (full_runs / "summary.md").read_text()
     assert all(s in summary for s in SCENARIOS) and "holds" in summary
-    assert (tmp_path / "figure_8.png").stat().st_size > 10_000
+    assert (full_runs / "figure_8.png").stat().st_size > 10_000

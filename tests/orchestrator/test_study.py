@@ -26,8 +26,10 @@ def test_the_grid_holds_every_condition_on_common_seeds():
 
 
 def test_a_small_study_end_to_end(ssp_package, tmp_path, capsys):
+    """88 runs of 0.5 s: every condition, its claims, its figures (the faults that start at
+    10 s do not act yet; the grid test above checks their overrides)."""
     out = tmp_path / "study"
-    assert main(["study", "--seeds", "2", "--stop-time", "2", "--workers", "2", "--ssp",
+    assert main(["study", "--seeds", "2", "--stop-time", "0.5", "--workers", "2", "--ssp",
                  str(ssp_package), "--out", str(out)]) == 0
     with open(out / "runs.csv", newline="", encoding="utf-8") as stream:
         rows = list(csv.DictReader(stream))

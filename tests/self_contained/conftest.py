@@ -1,4 +1,5 @@
-"""The self-contained build, made once per test session (about 45 s) beside the lean one."""
+"""The self-contained build (about 45 s), made once per pytest run beside the lean one and
+shared by its workers (:mod:`tests.shared_artefacts`)."""
 
 import pytest
 
@@ -6,17 +7,21 @@ from flexible_robot_cosim.orchestrator.packaging.fmu_build import FMI_VERSIONS
 from flexible_robot_cosim.orchestrator.packaging.self_contained import build_self_contained
 from flexible_robot_cosim.orchestrator.ssp_io.package import pack_ssp
 
+from ..shared_artefacts import made_once
+
 SSP_NAMES = {2: "FlexibleRobot.ssp", 3: "FlexibleRobot-fmi3.ssp"}
+
+
+def _build(folder):
+    build_self_contained(folder)
+    for version, name in SSP_NAMES.items():
+        pack_ssp(folder / FMI_VERSIONS[version], folder / "ssp" / name)
 
 
 @pytest.fixture(scope="session")
 def self_contained_dir(tmp_path_factory):
     """A build folder as ``cosim build --self-contained`` writes it (FMUs and SSPs)."""
-    folder = tmp_path_factory.mktemp("self_contained")
-    build_self_contained(folder)
-    for version, name in SSP_NAMES.items():
-        pack_ssp(folder / FMI_VERSIONS[version], folder / "ssp" / name)
-    return folder
+    return made_once(tmp_path_factory, "self_contained", _build)
 
 
 @pytest.fixture(scope="session")

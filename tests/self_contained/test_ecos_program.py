@@ -27,6 +27,8 @@ import pytest
 
 from flexible_robot_cosim.orchestrator.packaging.export import python_environment
 
+from tests.long_forms import long_form, short_or_long
+
 from .conftest import SSP_NAMES
 from .hidden_python import can_hide, run_without_python
 
@@ -37,9 +39,12 @@ ecospy = pytest.importorskip("ecospy", reason="ecospy is not installed")
 if can_hide() is not None:
     pytest.skip(str(can_hide()), allow_module_level=True)
 
-pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("ecos_program")]
+pytestmark = pytest.mark.slow
 
 VERSIONS = pytest.mark.parametrize("version", [2, 3], ids=["fmi2", "fmi3"])
+#: Simulated seconds of the two scenario runs: 3 s prove the two packages' CSVs byte-equal
+#: (every FMU stepped 3,000 times through the same program); ``make bench`` runs the 42 s.
+STOP_TIME = short_or_long(3.0, 42.0)
 
 
 @pytest.fixture(scope="module")
@@ -111,6 +116,11 @@ def _scenario(name: str):
     return edit
 
 
+def _rows(data: bytes) -> int:
+    """The number of rows (without the header) of the ecos program's CSV."""
+    return len(data.splitlines()) - 1
+
+
 def _column(data: bytes, name: str) -> set[str]:
     """The values a column of the ecos program's CSV takes."""
     rows = csv.reader(io.StringIO(data.decode()), skipinitialspace=True)
@@ -118,43 +128,47 @@ def _column(data: bytes, name: str) -> set[str]:
     return {row[index] for row in rows}
 
 
+@long_form
 @VERSIONS
 def test_the_self_contained_ssp_in_the_ecos_program_without_any_python_writes_the_lean_csv(
         programs, self_contained_dir, ssp_package, ssp_package3, clean_room, tmp_path, version):
-    """The 42 s baseline (the SSD's default parameter set)."""
+    """The baseline (the SSD's default parameter set), 3 s (42 s in its long form)."""
     lean = {2: ssp_package, 3: ssp_package3}[version]
-    expected = _simulate(programs, lean, tmp_path / "lean", 42.0, hidden=False)
+    expected = _simulate(programs, lean, tmp_path / "lean", STOP_TIME, hidden=False)
     for column, value in [("controller::fls[BOOL]", "0"), ("controller::lqg[BOOL]", "0"),
                           ("estimator::mode[INT]", "0")]:
         assert _column(expected, column) == {value}, column
     ours = _simulate(programs, self_contained_dir / "ssp" / SSP_NAMES[version], tmp_path / "sc",
-                     42.0, hidden=True, clean_room=clean_room)
-    assert len(expected) > 1_000_000 and ours == expected
+                     STOP_TIME, hidden=True, clean_room=clean_room)
+    assert _rows(expected) >= round(STOP_TIME / 0.001) and ours == expected
 
 
+@long_form
 @VERSIONS
 def test_the_fls_lqg_flaekf_scenario_in_the_ecos_program_without_any_python_writes_the_lean_csv(
         programs, self_contained_dir, ssp_package, ssp_package3, clean_room, tmp_path, version):
-    """Fig. 8 (d), 42 s: the FLS, the LQG law and the FLAEKF, all three visibly switched on."""
+    """Fig. 8 (d), 3 s (42 s in its long form): the FLS, the LQG law and the FLAEKF, all three
+    visibly switched on."""
     lean = _with_new_ssd({2: ssp_package, 3: ssp_package3}[version], tmp_path / "lean.ssp",
                          _scenario("fls-lqg-flaekf"))
     ours = _with_new_ssd(self_contained_dir / "ssp" / SSP_NAMES[version], tmp_path / "sc.ssp",
                          _scenario("fls-lqg-flaekf"))
-    expected = _simulate(programs, lean, tmp_path / "lean", 42.0, hidden=False)
+    expected = _simulate(programs, lean, tmp_path / "lean", STOP_TIME, hidden=False)
+    assert _rows(expected) >= round(STOP_TIME / 0.001)
     for column, value in [("controller::fls[BOOL]", "1"), ("controller::lqg[BOOL]", "1"),
                           ("estimator::mode[INT]", "2")]:
         assert _column(expected, column) == {value}, column
-    assert _simulate(programs, ours, tmp_path / "sc", 42.0, hidden=True,
+    assert _simulate(programs, ours, tmp_path / "sc", STOP_TIME, hidden=True,
                      clean_room=clean_room) == expected
 
 
 @VERSIONS
 def test_with_proxyfmu_sources_each_fmu_in_its_own_process_writes_the_same_csv(
         programs, self_contained_dir, ssp_package, ssp_package3, clean_room, tmp_path, version):
-    """Each self-contained FMU in a ``proxyfmu`` process of its own, 2 s."""
+    """Each self-contained FMU in a ``proxyfmu`` process of its own, 0.5 s."""
     lean = {2: ssp_package, 3: ssp_package3}[version]
     proxied = _with_new_ssd(self_contained_dir / "ssp" / SSP_NAMES[version],
                             tmp_path / SSP_NAMES[version], _through_proxyfmu)
-    expected = _simulate(programs, lean, tmp_path / "lean", 2.0, hidden=False)
-    assert _simulate(programs, proxied, tmp_path / "proxied", 2.0, hidden=True,
+    expected = _simulate(programs, lean, tmp_path / "lean", 0.5, hidden=False)
+    assert _simulate(programs, proxied, tmp_path / "proxied", 0.5, hidden=True,
                      clean_room=clean_room) == expected

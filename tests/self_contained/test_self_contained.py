@@ -20,23 +20,16 @@ import pytest
 from flexible_robot_cosim.orchestrator.master.scenario import run_scenario
 from flexible_robot_cosim.orchestrator.packaging.self_contained.build import (
     PLATFORMS, WINDOWS, original_binary)
-from tests.clean_room_venv import clean_environment
-from tests.hosts.c_host import compile_host, run_host, single_config, system_config
+from tests.clean_room_venv import PIP_INSTALL, clean_environment
+from tests.shared_artefacts import made_once
+from tests.hosts.c_host import run_host, single_config, system_config
 from tests.hosts.test_c_host import HELD, START
 
 from .conftest import SSP_NAMES
 from .hidden_python import STILL_RUNS, can_hide, run_without_python
 
-pytestmark = pytest.mark.xdist_group("self_contained")  # one worker builds them
-
 VERSIONS = pytest.mark.parametrize("version", [2, 3], ids=["fmi2", "fmi3"])
 MODELS = pytest.mark.parametrize("model", sorted(HELD))
-
-
-@pytest.fixture(scope="module")
-def hosts(tmp_path_factory):
-    folder = tmp_path_factory.mktemp("host")
-    return {version: compile_host(folder, version) for version in (2, 3)}
 
 
 def _section_names(elf: bytes) -> set[str]:
@@ -87,10 +80,10 @@ def test_each_fmu_carries_its_python_and_needs_no_execution_tool(self_contained,
 @VERSIONS
 @MODELS
 def test_each_fmu_alone_in_the_c_host_with_nothing_set_equals_fmpy_on_the_lean_fmu(
-        hosts, self_contained, fmus_by_version, tmp_path, model, version):
+        c_hosts, self_contained, fmus_by_version, tmp_path, model, version):
     config, outputs = single_config(self_contained[version][model], tmp_path,
                                     START.get(model, {}), HELD[model], 500)
-    result = run_host(hosts[version], config, environment={})
+    result = run_host(c_hosts[version], config, environment={})
     assert result.returncode == 0, result.stderr[-3000:]
     _assert_equals_fmpy_on(fmus_by_version[version][model], model, result.stdout, outputs, 0.5)
 
@@ -123,10 +116,10 @@ def _assert_bit_identical(stdout, columns, rows):
 
 @VERSIONS
 def test_the_closed_loop_in_the_c_host_with_nothing_set_is_bit_identical_to_our_master(
-        hosts, self_contained_dir, ssp_package, ssp_package3, tmp_path, version):
+        c_hosts, self_contained_dir, ssp_package, ssp_package3, tmp_path, version):
     config, columns = system_config(self_contained_dir / "ssp" / SSP_NAMES[version], "baseline",
                                     tmp_path, 2.0)
-    result = run_host(hosts[version], config, environment={})
+    result = run_host(c_hosts[version], config, environment={})
     assert result.returncode == 0, result.stderr[-3000:]
     lean = {2: ssp_package, 3: ssp_package3}[version]
     _assert_bit_identical(result.stdout, columns, _master_columns(lean, tmp_path / "master"))
@@ -138,10 +131,10 @@ needs_hiding = pytest.mark.skipif(can_hide() is not None, reason=str(can_hide())
 @needs_hiding
 @VERSIONS
 def test_with_every_python_of_the_machine_hidden_the_loop_still_runs_bit_identical(
-        hosts, self_contained_dir, ssp_package, ssp_package3, clean_room, tmp_path, version):
+        c_hosts, self_contained_dir, ssp_package, ssp_package3, clean_room, tmp_path, version):
     config, columns = system_config(self_contained_dir / "ssp" / SSP_NAMES[version], "baseline",
                                     tmp_path, 2.0)
-    result = run_without_python([hosts[version], config],
+    result = run_without_python([c_hosts[version], config],
                                 extra=[clean_room.python.parent.parent])
     assert result.returncode != STILL_RUNS, result.stdout
     assert result.returncode == 0, result.stdout[-2000:] + result.stderr[-3000:]
@@ -153,10 +146,10 @@ def test_with_every_python_of_the_machine_hidden_the_loop_still_runs_bit_identic
 @VERSIONS
 @MODELS
 def test_with_every_python_hidden_each_fmu_alone_equals_fmpy_on_the_lean_fmu(
-        hosts, self_contained, fmus_by_version, clean_room, tmp_path, model, version):
+        c_hosts, self_contained, fmus_by_version, clean_room, tmp_path, model, version):
     config, outputs = single_config(self_contained[version][model], tmp_path,
                                     START.get(model, {}), HELD[model], 200)
-    result = run_without_python([hosts[version], config], extra=[clean_room.python.parent.parent])
+    result = run_without_python([c_hosts[version], config], extra=[clean_room.python.parent.parent])
     assert result.returncode == 0, result.stdout[-2000:] + result.stderr[-3000:]
     _assert_equals_fmpy_on(fmus_by_version[version][model], model, result.stdout, outputs, 0.2)
 
@@ -184,11 +177,11 @@ DAMAGED = [("resources/python/lib/libpython3", "cannot load the bundled Python l
 @VERSIONS
 @pytest.mark.parametrize("removed, message", DAMAGED, ids=["libpython", "stdlib", "numpy"])
 def test_a_damaged_runtime_is_a_logged_failure_and_no_instance_never_a_crash(
-        hosts, self_contained, tmp_path, version, removed, message):
+        c_hosts, self_contained, tmp_path, version, removed, message):
     fmu = _without(self_contained[version]["Estimator"], removed,
                    tmp_path / "damaged" / "Estimator.fmu")
     config, _ = single_config(fmu, tmp_path, {}, HELD["Estimator"], 10)
-    result = run_host(hosts[version], config, environment={})
+    result = run_host(c_hosts[version], config, environment={})
     assert result.returncode == 1, (result.returncode, result.stderr[-3000:])  # no signal
     assert message in result.stdout + result.stderr, result.stderr[-3000:]
     assert "Instantiate of alone failed" in result.stderr
@@ -206,28 +199,38 @@ print("scipy" in sys.modules, end="")
 """
 
 
-@pytest.fixture(scope="module")
+def _fmpy_venv(venv: Path) -> None:
+    from importlib.metadata import version as installed
+    subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True)
+    subprocess.run([str(venv / "bin" / "python"), "-m", "pip", "install", *PIP_INSTALL,
+                    f"fmpy=={installed('fmpy')}"],
+                   check=True, env=clean_environment(), capture_output=True)
+
+
+@pytest.fixture(scope="session")
 def fmpy_alone(tmp_path_factory):
     """The Python of a fresh venv holding fmpy and what it installs: numpy, but not scipy."""
-    from importlib.metadata import version as installed
-    venv = tmp_path_factory.mktemp("fmpy_alone") / "venv"
-    subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True)
-    python = venv / "bin" / "python"
-    subprocess.run([str(python), "-m", "pip", "install", "--quiet", f"fmpy=={installed('fmpy')}"],
-                   check=True, env=clean_environment(), capture_output=True)
+    python = made_once(tmp_path_factory, "fmpy_alone", lambda f: _fmpy_venv(f / "venv")) \
+        / "venv" / "bin" / "python"
     lacks = subprocess.run([str(python), "-c", "import scipy"], capture_output=True)
     assert lacks.returncode != 0, "the venv has scipy"
     return python
 
 
+#: The process ends with ``os._exit`` once it has printed, as the clean room's checks do
+#: (tests/clean_room/__main__.py): pythonfmu 0.7's interpreter teardown now and then aborts
+#: at exit (FMI-NOTES, "Exit-time bug"; seen here as ``corrupted double-linked list``, exit
+#: -6, after the refusal was printed).  A crash while instantiating still gives no line.
 _SIMULATE_ONE = """
-import sys
+import os, sys
 import fmpy
 try:
     fmpy.simulate_fmu(sys.argv[1], stop_time=0.01, step_size=1e-3, debug_logging=True)
     print("instantiated")
 except Exception as error:
     print("refused:", error)
+sys.stdout.flush()
+os._exit(0)
 """
 
 
@@ -279,7 +282,7 @@ def test_our_master_through_the_self_contained_package_writes_the_lean_ones_byte
 
 
 def test_the_export_of_a_self_contained_build_needs_nothing_and_its_system_fmu_one_runtime(
-        self_contained_dir, hosts, tmp_path):
+        self_contained_dir, c_hosts, tmp_path):
     """The system FMU embeds the four FMUs without runtimes and carries one for all; in the
     C host with nothing set it equals the same FMU in fmpy."""
     from flexible_robot_cosim.orchestrator.packaging.export import export
@@ -298,7 +301,7 @@ def test_the_export_of_a_self_contained_build_needs_nothing_and_its_system_fmu_o
     assert not any(re.match(r"resources/\d+/resources/python/", n) for n in names)
     assert fmpy.read_model_description(str(system)).coSimulation.needsExecutionTool is False
     config, outputs = single_config(system, tmp_path, {}, {}, 500)
-    result = run_host(hosts[2], config, environment={})
+    result = run_host(c_hosts[2], config, environment={})
     assert result.returncode == 0, result.stderr[-3000:]
     in_fmpy = fmpy.simulate_fmu(str(system), stop_time=0.5, step_size=1e-3, output_interval=1e-3)
     np.testing.assert_allclose(_table(result.stdout)[:, 1:],

@@ -1,0 +1,32 @@
+"""Tests with a long form: the suite proves a property with the shortest run that proves it
+(3 s of a scenario where the long form runs 42 s), and ``make bench`` runs the same tests
+again in their long form (``benchmarks/long_forms.py``, which sets :data:`LONG_FORMS`).
+
+Mark such a test ``@long_form`` and take its length from :func:`short_or_long`::
+
+    @long_form
+    def test_two_hosts_write_the_same_bytes(...):
+        stop_time = short_or_long(3.0, 42.0)
+"""
+
+from __future__ import annotations
+
+import os
+
+import pytest
+
+#: Set to 1 to run every ``long_form`` test in its long form.
+LONG_FORMS = "COSIM_TESTS_LONG_FORMS"
+
+#: The marker of a test that has a long form (``pytest -m long_form``).
+long_form = pytest.mark.long_form
+
+
+def is_long() -> bool:
+    """Whether this run takes the long forms (:data:`LONG_FORMS` is 1)."""
+    return os.environ.get(LONG_FORMS) == "1"
+
+
+def short_or_long(short, long):
+    """``long`` in a long-form run, else ``short``."""
+    return long if is_long() else short
