@@ -93,4 +93,3 @@ def full_runs(ssp_package, tmp_path_factory):
         assert main(["run", "all", "--ssp", str(ssp_package), "--out", str(folder),
                      "--force"]) == 0
     return made_once(tmp_path_factory, "full_runs", run_all)
-

@@ -30,6 +30,8 @@ from contextlib import contextmanager
 from dataclasses import dataclass
 import hashlib
 import html
+import importlib
+import importlib.metadata
 import importlib.resources
 from pathlib import Path
 import shutil
@@ -242,31 +244,56 @@ def _documentation(source: FmuSource, destination: Path) -> Path:
     return folder
 
 
-@contextmanager
-def _imports_undone(package: str, entry: str):
-    """Forget, afterwards, what pythonfmu's builder imported and put on ``sys.path``.
+#: The package whose builder builds each FMI version's FMUs.
+_BUILDER_PACKAGES = {2: "pythonfmu", 3: "pythonfmu3"}
 
-    The builder imports the entry module in this process to write the model description;
-    left cached, that staging copy would stand in for the built FMU if this process later
-    loaded it.
+
+def _in_package(name: str, package: str) -> bool:
+    return name == package or name.startswith(package + ".")
+
+
+@contextmanager
+def _build_imports(fmi_version: int, package: str, entry: str):
+    """pythonfmu's or pythonfmu3's ``FmuBuilder.build_FMU`` from the installed package, with
+    this process's modules as they were once the build is done.
+
+    - The builder imports the FMU's entry module (``entry``, and through it the bundled
+      ``package``) in this process to write the model description.  Left cached, that
+      staging copy would stand in for the built FMU if this process later loaded it; a copy
+      already loaded (the same FMU, run in this process) would stand in for the staging one.
+      Both are set aside for the build, and what it imported is forgotten afterwards.
+    - pythonfmu and pythonfmu3 bundle a copy of themselves, without their binaries, in every
+      FMU's ``resources/``.  An FMU run in this process (through our master, libcosim, ecos
+      or fmpy) imports that copy from its folder, where it stays in ``sys.modules``; its
+      builder finds no binaries beside itself and writes FMUs without any (seen: every FMI
+      3.0 FMU built after an FMI 3.0 run in the same process).  Such a copy is set aside too,
+      and the installed package imported in its place for the build.
     """
+    builder = _BUILDER_PACKAGES[fmi_version]
+    installed = Path(importlib.metadata.distribution(builder).locate_file(builder)).resolve()
+
+    def from_installed(module):
+        file = getattr(module, "__file__", None)
+        return file is not None and Path(file).resolve().is_relative_to(installed)
+
+    foreign = any(_in_package(name, builder) and not from_installed(module)
+                  for name, module in sys.modules.items())
+    replaced = [package, entry] + ([builder] if foreign else [])
+
+    def names():
+        return [n for n in sys.modules if any(_in_package(n, r) for r in replaced)]
+
     path = list(sys.path)
+    aside = {name: sys.modules.pop(name) for name in names()}
+    if foreign:
+        sys.path.insert(0, str(installed.parent))
     try:
-        yield
+        yield importlib.import_module(f"{builder}.builder").FmuBuilder.build_FMU
     finally:
         sys.path[:] = path
-        for name in [n for n in sys.modules
-                     if n == entry or n == package or n.startswith(package + ".")]:
+        for name in names():
             del sys.modules[name]
-
-
-def _builder(fmi_version: int):
-    """pythonfmu's or pythonfmu3's ``FmuBuilder.build_FMU``."""
-    if fmi_version == 2:
-        from pythonfmu.builder import FmuBuilder
-    else:
-        from pythonfmu3.builder import FmuBuilder
-    return FmuBuilder.build_FMU
+        sys.modules.update(aside)
 
 
 def build_fmu(source: FmuSource, destination: Path, root: Path | None = None,
@@ -309,8 +336,8 @@ def build_fmu(source: FmuSource, destination: Path, root: Path | None = None,
                                                entry_class=entry_class), encoding="utf-8")
         requirements = staging / "requirements.txt"
         requirements.write_text(requirements_text, encoding="utf-8")
-        with _imports_undone(package, entry):
-            built = Path(_builder(fmi_version)(
+        with _build_imports(fmi_version, package, entry) as builder:
+            built = Path(builder(
                 script, dest=destination if fmi_version == 3 else destination / f"{source.model}.fmu",
                 project_files=[staging / package, requirements],
                 documentation_folder=_documentation(source, staging)))
