@@ -93,3 +93,21 @@ def full_runs(ssp_package, tmp_path_factory):
         assert main(["run", "all", "--ssp", str(ssp_package), "--out", str(folder),
                      "--force"]) == 0
     return made_once(tmp_path_factory, "full_runs", run_all)
+
+
+#: The session fixtures that make a shared artefact (:mod:`tests.shared_artefacts`).
+_ARTEFACTS = {"build_dir", "clean_room", "self_contained_dir", "full_runs", "c_hosts",
+              "fmpy_alone", "lacking_scipy", "lacking_numpy"}
+
+
+def pytest_collection_modifyitems(config, items):
+    """Tests that need no shared artefact first, then the slow ones, then the rest (a stable
+    sort: within each part, the collection's order).  xdist's worksteal hands the first half
+    of this order to one worker and the second half to the other: the first runs the unit
+    tests while the second builds the FMUs and the clean room, so neither waits for the
+    other's build at the start, and the long runs start early rather than ending the run."""
+    def part(item):
+        if not _ARTEFACTS & set(getattr(item, "fixturenames", ())):
+            return 0
+        return 1 if item.get_closest_marker("slow") else 2
+    items.sort(key=part)
