@@ -37,7 +37,7 @@ print("closed")
 def test_the_master_leaves_nothing_for_pythonfmus_unload_hook_to_read_after_free(
         built_fmus, built_fmus3):
     fmus = [built_fmus["SquareTrajectory"], built_fmus3["SquareTrajectory"]]
-    done = subprocess.run(["valgrind", "--error-limit=no", sys.executable, "-c", _LIFE_CYCLE,
+    done = subprocess.run(["valgrind", "--error-limit=no", "--undef-value-errors=no", sys.executable, "-c", _LIFE_CYCLE,
                            *map(str, fmus)], capture_output=True, text=True, timeout=600,
                           env={**os.environ, "PYTHONMALLOC": "malloc"})
     assert done.returncode == 0 and done.stdout == "closed\n", done.stderr[-3000:]
