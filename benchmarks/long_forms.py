@@ -19,7 +19,8 @@ the filter covariance stays symmetric positive definite     10,000 steps   100,0
     python benchmarks/long_forms.py [--workers 2] [--json]
 
 Runs ``pytest -m long_form -n WORKERS`` with ``COSIM_TESTS_LONG_FORMS=1``; prints each
-test's outcome and time and exits with pytest's code (about 10 minutes on 2 cores).
+test's outcome and time and exits with pytest's code (13 tests, 5.4 minutes on 2 cores on
+2026-12-18).
 """
 
 from __future__ import annotations
