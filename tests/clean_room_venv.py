@@ -35,9 +35,18 @@ def fmu_requirements(fmus) -> list[str]:
     return sorted(lines)
 
 
-#: How the suite's venvs install: quietly, and without compiling every module of every package
-#: to bytecode first (half of an install's time; a module is compiled when it is imported).
-PIP_INSTALL = ("--quiet", "--no-compile")
+def make_venv(venv: Path, packages) -> Path:
+    """A fresh venv at ``venv`` with ``packages`` (pip requirements or files) installed; its
+    interpreter.  pip installs quietly and without compiling every module of every package
+    to bytecode first (half of an install's time; a module is compiled when it is imported)."""
+    subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True)
+    python = venv / "bin" / "python"
+    if packages:
+        installed = subprocess.run([str(python), "-m", "pip", "install", "--quiet",
+                                    "--no-compile", *map(str, packages)],
+                                   env=clean_environment(), capture_output=True, text=True)
+        assert installed.returncode == 0, installed.stderr
+    return python
 
 
 def clean_environment() -> dict:
@@ -76,12 +85,8 @@ def clean_room_in(folder: Path) -> CleanRoom:
 
 def make_clean_room(folder: Path, fmus) -> CleanRoom:
     """Create the venv in ``folder`` for ``fmus`` and copy the harness beside it."""
-    subprocess.run([sys.executable, "-m", "venv", str(folder / "venv")], check=True)
-    python = folder / "venv" / "bin" / "python"
-    packages = [*fmu_requirements(fmus), *(f"{name}=={version(name)}" for name in IMPORTERS)]
-    installed = subprocess.run([str(python), "-m", "pip", "install", *PIP_INSTALL, *packages],
-                               env=clean_environment(), capture_output=True, text=True)
-    assert installed.returncode == 0, installed.stderr
+    make_venv(folder / "venv", [*fmu_requirements(fmus),
+                                *(f"{name}=={version(name)}" for name in IMPORTERS)])
     for package in (HARNESS, PROBES):
         shutil.copytree(package, folder / "harness" / package.name,
                         ignore=shutil.ignore_patterns("__pycache__"))

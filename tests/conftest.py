@@ -14,7 +14,7 @@ from flexible_robot_cosim.orchestrator.ssp_io.package import pack_ssp
 from .clean_room_venv import clean_room_in, make_clean_room
 from .hosts.c_host import compile_host
 from .other_rounding import ROUND_OTHERWISE, rounding_otherwise
-from .shared_artefacts import made_once
+from .shared_artefacts import ARTEFACT_FIXTURES, artefact, made_once
 
 
 @pytest.fixture(autouse=True)
@@ -26,7 +26,7 @@ def _rounding_as_on_another_cpu(request):
         yield
 
 
-@pytest.fixture(scope="session")
+@artefact
 def build_dir(tmp_path_factory):
     """The run's build folder, as ``cosim build`` writes it: BUILD/fmus and BUILD/fmus3 (every
     FMU of each FMI version), BUILD/ssp/FlexibleRobot.ssp and FlexibleRobot-fmi3.ssp."""
@@ -68,7 +68,7 @@ def ssp_package3(build_dir):
     return build_dir / "ssp" / "FlexibleRobot-fmi3.ssp"
 
 
-@pytest.fixture(scope="session")
+@artefact
 def clean_room(built_fmus, built_fmus3, tmp_path_factory):
     """A venv with fmpy, libcosimpy and the FMUs' requirements only (see tests/clean_room_venv.py)."""
     folder = made_once(tmp_path_factory, "clean_room", lambda folder: make_clean_room(
@@ -76,7 +76,7 @@ def clean_room(built_fmus, built_fmus3, tmp_path_factory):
     return clean_room_in(folder)
 
 
-@pytest.fixture(scope="session")
+@artefact
 def c_hosts(tmp_path_factory):
     """The C importer (tests/hosts/fmi_host.c) compiled for FMI 2.0 and for FMI 3.0, by version."""
     folder = made_once(tmp_path_factory, "c_hosts", lambda folder: [
@@ -84,7 +84,7 @@ def c_hosts(tmp_path_factory):
     return {version: folder / f"fmi{version}_host" for version in (2, 3)}
 
 
-@pytest.fixture(scope="session")
+@artefact
 def full_runs(ssp_package, tmp_path_factory):
     """The folder ``cosim run all`` writes for the six scenarios in full (42 s each, on two
     workers), made once per run: FOLDER/<scenario>/results.csv, metrics.json, FOLDER/summary.md."""
@@ -95,11 +95,6 @@ def full_runs(ssp_package, tmp_path_factory):
     return made_once(tmp_path_factory, "full_runs", run_all)
 
 
-#: The session fixtures that make a shared artefact (:mod:`tests.shared_artefacts`).
-_ARTEFACTS = {"build_dir", "clean_room", "self_contained_dir", "full_runs", "c_hosts",
-              "fmpy_alone", "lacking_scipy", "lacking_numpy"}
-
-
 def pytest_collection_modifyitems(config, items):
     """Tests that need no shared artefact first, then the slow ones, then the rest (a stable
     sort: within each part, the collection's order).  xdist's worksteal hands the first half
@@ -107,7 +102,7 @@ def pytest_collection_modifyitems(config, items):
     tests while the second builds the FMUs and the clean room, so neither waits for the
     other's build at the start, and the long runs start early rather than ending the run."""
     def part(item):
-        if not _ARTEFACTS & set(getattr(item, "fixturenames", ())):
+        if not ARTEFACT_FIXTURES & set(getattr(item, "fixturenames", ())):
             return 0
         return 1 if item.get_closest_marker("slow") else 2
     items.sort(key=part)

@@ -22,11 +22,6 @@ LONG_FORMS = "COSIM_TESTS_LONG_FORMS"
 long_form = pytest.mark.long_form
 
 
-def is_long() -> bool:
-    """Whether this run takes the long forms (:data:`LONG_FORMS` is 1)."""
-    return os.environ.get(LONG_FORMS) == "1"
-
-
 def short_or_long(short, long):
-    """``long`` in a long-form run, else ``short``."""
-    return long if is_long() else short
+    """``long`` in a long-form run (:data:`LONG_FORMS` is 1), else ``short``."""
+    return long if os.environ.get(LONG_FORMS) == "1" else short

@@ -9,8 +9,10 @@ it, the others wait for it and reuse it.  An artefact whose making failed leaves
 own traceback).  Run alone (``pytest path::test``, no xdist) the folder is the session's
 own and the fixture works the same.
 
-A pytest run started by a test (``test_across_cpus.py``) reuses its parent's artefacts:
-the parent sets :data:`SHARED` to its folder.
+A fixture that makes one is declared with :func:`artefact`, so that the suite knows which
+tests need none (``conftest.pytest_collection_modifyitems`` runs those first).  A pytest run
+started by a test (``test_across_cpus.py``) reuses its parent's artefacts: the parent sets
+:data:`SHARED` to its folder.
 """
 
 from __future__ import annotations
@@ -21,10 +23,22 @@ from pathlib import Path
 import shutil
 from typing import Callable
 
+import pytest
+
 #: The folder of a parent run's shared artefacts, to reuse instead of making them again.
 SHARED = "COSIM_TESTS_SHARED"
 
 _DONE = ".done"
+
+#: The names of the fixtures declared with :func:`artefact`.
+ARTEFACT_FIXTURES: set[str] = set()
+
+
+def artefact(function):
+    """``function`` as a session fixture that makes a shared artefact (with :func:`made_once`),
+    its name recorded in :data:`ARTEFACT_FIXTURES`."""
+    ARTEFACT_FIXTURES.add(function.__name__)
+    return pytest.fixture(scope="session")(function)
 
 
 def shared_root(tmp_path_factory) -> Path:

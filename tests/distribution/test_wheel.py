@@ -10,7 +10,7 @@ import zipfile
 
 import pytest
 
-from tests.clean_room_venv import PIP_INSTALL, clean_environment
+from tests.clean_room_venv import clean_environment, make_venv
 
 ROOT = Path(__file__).resolve().parents[2]
 NAMESPACE = "flexible_robot_cosim"
@@ -47,11 +47,7 @@ def test_the_wheel_holds_one_namespace_with_every_module_and_the_data(wheel):
 def test_the_installed_wheel_builds_lists_and_runs_from_another_directory(wheel, tmp_path,
                                                                           ssp_package):
     venv = tmp_path / "venv"
-    subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True)
-    installed = subprocess.run([str(venv / "bin" / "python"), "-m", "pip", "install",
-                                *PIP_INSTALL, str(wheel)],
-                               env=clean_environment(), capture_output=True, text=True)
-    assert installed.returncode == 0, installed.stderr
+    make_venv(venv, [wheel])
     work = tmp_path / "elsewhere"
     work.mkdir()
 

@@ -14,7 +14,7 @@ from ecospy import EcosSimulation, EcosSimulationStructure  # noqa: E402
 
 from flexible_robot_cosim.orchestrator.master.scenario import run_scenario  # noqa: E402
 from tests.conformance.cases import CASES  # noqa: E402
-from tests.long_forms import long_form, short_or_long  # noqa: E402
+from tests.long_forms import long_form  # noqa: E402
 
 from .engine_runs import (STEP, SYSTEM_STOP_TIME, SYSTEM_VARIABLES, cross_check_table,  # noqa: E402
                           fmpy_set_step_read, scenario_parameters)

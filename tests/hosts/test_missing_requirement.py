@@ -36,10 +36,10 @@ import uuid
 import pytest
 
 from flexible_robot_cosim.orchestrator.packaging.export import python_environment
-from tests.clean_room_venv import PIP_INSTALL, clean_environment
+from tests.clean_room_venv import clean_environment, make_venv
 from tests.hosts.c_host import run_host, single_config
 from tests.hosts.test_c_host import HELD, START
-from tests.shared_artefacts import made_once
+from tests.shared_artefacts import artefact, made_once
 
 VERSIONS = pytest.mark.parametrize("version", [2, 3], ids=["fmi2", "fmi3"])
 #: A missing module and a lean FMU that needs it (resources/requirements.txt).
@@ -61,19 +61,10 @@ def _site_packages(venv: Path) -> Path:
     return next((venv / "lib").glob("python3*/site-packages"))
 
 
-def _make_venv(venv: Path, packages: list[str]) -> None:
-    subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True)
-    if packages:
-        installed = subprocess.run([str(venv / "bin" / "python"), "-m", "pip", "install",
-                                    *PIP_INSTALL, *packages],
-                                   env=clean_environment(), capture_output=True, text=True)
-        assert installed.returncode == 0, installed.stderr
-
-
 def _venv(tmp_path_factory, name: str, packages: list[str], lacking: str) -> Path:
     """A fresh venv holding ``packages`` (from PyPI), made once per run, checked to lack
     ``lacking``."""
-    venv = made_once(tmp_path_factory, name, lambda f: _make_venv(f / "venv", packages)) / "venv"
+    venv = made_once(tmp_path_factory, name, lambda f: make_venv(f / "venv", packages)) / "venv"
     python = venv / "bin" / "python"
     lacks = subprocess.run([str(python), "-c", f"import {lacking}"], env=clean_environment(),
                            capture_output=True)
@@ -81,7 +72,7 @@ def _venv(tmp_path_factory, name: str, packages: list[str], lacking: str) -> Pat
     return venv
 
 
-@pytest.fixture(scope="session")
+@artefact
 def lacking_scipy(tmp_path_factory):
     """A venv with numpy and, where this process has it, ecospy, both at this process's
     versions. It has no scipy: ecospy requires nothing."""
@@ -90,7 +81,7 @@ def lacking_scipy(tmp_path_factory):
     return _venv(tmp_path_factory, "lacking_scipy", packages, "scipy")
 
 
-@pytest.fixture(scope="session")
+@artefact
 def lacking_numpy(tmp_path_factory):
     """A bare venv: pip and nothing else."""
     return _venv(tmp_path_factory, "lacking_numpy", [], "numpy")

@@ -7,7 +7,7 @@ from flexible_robot_cosim.orchestrator.packaging.fmu_build import FMI_VERSIONS
 from flexible_robot_cosim.orchestrator.packaging.self_contained import build_self_contained
 from flexible_robot_cosim.orchestrator.ssp_io.package import pack_ssp
 
-from ..shared_artefacts import made_once
+from ..shared_artefacts import artefact, made_once
 
 SSP_NAMES = {2: "FlexibleRobot.ssp", 3: "FlexibleRobot-fmi3.ssp"}
 
@@ -18,7 +18,7 @@ def _build(folder):
         pack_ssp(folder / FMI_VERSIONS[version], folder / "ssp" / name)
 
 
-@pytest.fixture(scope="session")
+@artefact
 def self_contained_dir(tmp_path_factory):
     """A build folder as ``cosim build --self-contained`` writes it (FMUs and SSPs)."""
     return made_once(tmp_path_factory, "self_contained", _build)

@@ -10,7 +10,6 @@ import platform
 import re
 import struct
 import subprocess
-import sys
 import zipfile
 
 import fmpy
@@ -20,8 +19,8 @@ import pytest
 from flexible_robot_cosim.orchestrator.master.scenario import run_scenario
 from flexible_robot_cosim.orchestrator.packaging.self_contained.build import (
     PLATFORMS, WINDOWS, original_binary)
-from tests.clean_room_venv import PIP_INSTALL, clean_environment
-from tests.shared_artefacts import made_once
+from tests.clean_room_venv import clean_environment, make_venv
+from tests.shared_artefacts import artefact, made_once
 from tests.hosts.c_host import run_host, single_config, system_config
 from tests.hosts.test_c_host import HELD, START
 
@@ -199,19 +198,12 @@ print("scipy" in sys.modules, end="")
 """
 
 
-def _fmpy_venv(venv: Path) -> None:
-    from importlib.metadata import version as installed
-    subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True)
-    subprocess.run([str(venv / "bin" / "python"), "-m", "pip", "install", *PIP_INSTALL,
-                    f"fmpy=={installed('fmpy')}"],
-                   check=True, env=clean_environment(), capture_output=True)
-
-
-@pytest.fixture(scope="session")
+@artefact
 def fmpy_alone(tmp_path_factory):
     """The Python of a fresh venv holding fmpy and what it installs: numpy, but not scipy."""
-    python = made_once(tmp_path_factory, "fmpy_alone", lambda f: _fmpy_venv(f / "venv")) \
-        / "venv" / "bin" / "python"
+    from importlib.metadata import version as installed
+    python = made_once(tmp_path_factory, "fmpy_alone", lambda f: make_venv(
+        f / "venv", [f"fmpy=={installed('fmpy')}"])) / "venv" / "bin" / "python"
     lacks = subprocess.run([str(python), "-c", "import scipy"], capture_output=True)
     assert lacks.returncode != 0, "the venv has scipy"
     return python
