@@ -53,8 +53,6 @@ def _pytest(*arguments, env=None) -> subprocess.CompletedProcess:
 @pytest.mark.slow
 def test_the_numerical_tests_pass_at_numpys_baseline_with_elementary_functions_rounded_otherwise(
         build_dir, clean_room, tmp_path_factory):
-    collected = re.search(r"(\d+)/\d+ tests collected", _pytest("--collect-only").stdout)
-    assert collected, "no numerics test collected"
     disabled = dispatched_here()
     # the child run takes this run's FMUs and clean room instead of making its own
     env = {**os.environ, "NPY_DISABLE_CPU_FEATURES": " ".join(disabled), ROUND_OTHERWISE: "1",
@@ -65,8 +63,10 @@ def test_the_numerical_tests_pass_at_numpys_baseline_with_elementary_functions_r
     assert still == [], f"NPY_DISABLE_CPU_FEATURES={' '.join(disabled)} left {still} on"
     run = _pytest("-rfE", env=env)
     assert run.returncode == 0, run.stdout[-20000:] + run.stderr[-5000:]
+    # every numerics test ran and passed: none skipped, failed or in error (one collection)
     summary = run.stdout.strip().splitlines()[-1]
-    assert f"{collected.group(1)} passed" in summary, summary
+    assert re.fullmatch(r"[1-9]\d* passed, \d+ deselected(, \d+ warnings?)? in .*", summary), \
+        summary
 
 
 #: The README's table: the metrics it shows, to the digits it shows.

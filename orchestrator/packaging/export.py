@@ -281,10 +281,11 @@ Use your own interpreter's paths elsewhere: `LD_PRELOAD` is its shared library
 (`python3 -c "import sysconfig; print(sysconfig.get_config_var('LIBDIR'))"`), `PYTHONHOME`
 its `sys.base_prefix`, `PYTHONPATH` the site-packages holding the packages of section 1.
 
-After freeing every instance, and before the process exits, call each loaded binary's
-exported `void finalizePythonInterpreter(void)` in the reverse order of loading
-(pythonfmu's interpreter teardown otherwise reads freed memory at exit and may abort the
-process with `free(): corrupted ...` or `corrupted double-linked list`).
+Nothing beyond the FMI functions needs to be called: each FMU's binary is a small native
+layer of ours in front of pythonfmu's (`<id>_pythonfmu.so` beside it), which accepts every
+resource-location form, instantiates safely from several threads, and resets pythonfmu's
+interpreter guard itself before the process exits (pythonfmu's teardown otherwise reads
+freed memory at exit: `free(): corrupted ...`).
 
 The project's test suite does exactly this with a small C importer (`tests/hosts/fmi_host.c`
 in the project, FMI 2.0 or 3.0): under `env -i` with only these three variables it runs each
@@ -295,7 +296,7 @@ Troubleshooting (each one a test of that suite):
 
 | what you see | what is missing |
 |---|---|
-| `undefined symbol: _Py...` when the binary is loaded | `LD_PRELOAD` of libpython (the binaries do not link it) |
+| `no Python in this process` logged, and the instantiation returns NULL | `LD_PRELOAD` of libpython (the binaries do not link it) |
 | `Fatal py exception encountered: [ctor] findClass` with `No module named 'numpy'` (or scipy), and `fmi2Instantiate` returns NULL | `PYTHONPATH` to the packages of section 1 |
 | `No module named 'encodings'` and the process stops | a wrong `PYTHONHOME` (unset works where the interpreter finds its prefix beside its library, as on the exporting machine) |"""
 

@@ -39,6 +39,8 @@ import sys
 import tempfile
 import zipfile
 
+from .native_layer import add_layer
+
 #: The FMI versions built, with the folder each goes to under the build directory.
 FMI_VERSIONS = {2: "fmus", 3: "fmus3"}
 
@@ -298,7 +300,8 @@ def _build_imports(fmi_version: int, package: str, entry: str):
 
 def build_fmu(source: FmuSource, destination: Path, root: Path | None = None,
               fmi_version: int = 2) -> Path:
-    """Build one FMU into ``destination/<model>.fmu`` and return its path.
+    """Build one FMU into ``destination/<model>.fmu`` and return its path; its Linux binary
+    is our native layer in front of pythonfmu's (:mod:`.native_layer`).
 
     Parameters
     ----------
@@ -341,7 +344,7 @@ def build_fmu(source: FmuSource, destination: Path, root: Path | None = None,
                 script, dest=destination if fmi_version == 3 else destination / f"{source.model}.fmu",
                 project_files=[staging / package, requirements],
                 documentation_folder=_documentation(source, staging)))
-        return built
+        return add_layer(built)
 
 
 def build_all(destination: Path, models=None, fmi_version: int = 2) -> list[Path]:

@@ -17,9 +17,9 @@
  *
  * It prints one line per communication point: k, then every FMU's outputs (%.17g), and last,
  * on stderr, "host times: start-up S s, stepping S s": from before the first dlopen to the
- * first step, and the steps with their recording (CLOCK_MONOTONIC).  After
- * freeing every instance it calls each binary's finalizePythonInterpreter() in reverse load
- * order (pythonfmu's exit-time defect), where the binary has one.  Exit codes: 0 done, 1 a failed call, 2 bad usage.
+ * first step, and the steps with their recording (CLOCK_MONOTONIC).  It calls nothing but
+ * FMI functions, and exits after freeing every instance.  Exit codes: 0 done, 1 a failed
+ * call, 2 bad usage.
  */
 #include <dlfcn.h>
 #include <stdarg.h>
@@ -51,7 +51,6 @@ typedef struct {
 
 typedef fmi2Status (*Call)(fmi2Component);
 typedef void (*FreeInstance)(fmi2Component);
-typedef void (*Finalize)(void);
 #if FMI_VERSION == 2
 #define F(name) "fmi2" name
 typedef fmi2Component (*Instantiate)(fmi2String, int, fmi2String, fmi2String,
@@ -279,11 +278,6 @@ int main(int argc, char **argv) {
     fflush(stdout);
     double stepped = seconds();
     for (int i = 0; i < n_fmus; i++) { fmus[i].terminate(fmus[i].component); fmus[i].free_instance(fmus[i].component); }
-    /* pythonfmu's binaries export it; another FMU (a container of them) need not */
-    for (int i = n_fmus - 1; i >= 0; i--) {
-        Finalize finalize = (Finalize)dlsym(fmus[i].library, "finalizePythonInterpreter");
-        if (finalize) finalize();
-    }
     fprintf(stderr, "host times: start-up %.6f s, stepping %.6f s\n", stepping - started,
             stepped - stepping);
     return 0;

@@ -77,7 +77,7 @@ def test_the_closed_loop_in_the_c_host_is_bit_identical_to_our_jacobi_master(
 #: What a user sees without each variable of the export README (its troubleshooting list):
 #: (variable, value instead of the README's, FMU, text in the output or None for success).
 WITHOUT = [
-    ("LD_PRELOAD", None, "FlexibleRobot", "undefined symbol: _Py"),
+    ("LD_PRELOAD", None, "FlexibleRobot", "no Python in this process"),
     ("PYTHONPATH", None, "Estimator", "No module named 'numpy'"),
     # This interpreter finds its prefix beside libpython (measured): PYTHONHOME unset works...
     ("PYTHONHOME", None, "FlexibleRobot", None),
@@ -130,7 +130,7 @@ def test_the_export_readme_tells_what_the_host_does_and_what_each_failure_means(
     readme = (tmp_path / "README.md").read_text(encoding="utf-8")
     for variable, value in python_environment().items():
         assert f"export {variable}={value}" in readme
-    assert "finalizePythonInterpreter" in readme and "reverse order of loading" in readme
+    assert "Nothing beyond the FMI functions needs to be called" in readme
     for _, _, _, message in WITHOUT:
         if message is not None:
             assert message in readme, message

@@ -46,7 +46,10 @@ def test_fmus_built_after_fmus_ran_in_the_process_carry_their_binaries(built_fmu
     for version in ("2", "3"):  # the run imported the FMU's own copy: the case to be handled
         assert "/resources/" in out["ran_from"][version], out["ran_from"]
         assert out["after"][version] == out["ran_from"][version]  # and it is there again
-    assert out["binaries"]["2"] == ["binaries/linux64/SquareTrajectory.so",
-                                    "binaries/win64/SquareTrajectory.dll"]
-    assert out["binaries"]["3"] == ["binaries/x86_64-linux/SquareTrajectory.so",
-                                    "binaries/x86_64-windows/SquareTrajectory.dll"]
+    for version, linux, windows in (("2", "linux64", "win64"),
+                                    ("3", "x86_64-linux", "x86_64-windows")):
+        # the native layer, pythonfmu's binary behind it, the rendezvous; pythonfmu's Windows one
+        assert out["binaries"][version] == [
+            f"binaries/{linux}/SquareTrajectory.so", f"binaries/{linux}/SquareTrajectory_pythonfmu.so",
+            f"binaries/{linux}/flexible_robot_rendezvous.so",
+            f"binaries/{windows}/SquareTrajectory.dll"], out["binaries"]

@@ -12,55 +12,15 @@ from platform import python_version
 import py_compile
 import re
 import shutil
-import subprocess
 import tempfile
 import zipfile
 
 from lxml import etree
 
-from .forwarders import HEADERS, forwarders_source
+from ..native_layer.build import (LINUX_PLATFORMS as PLATFORMS, WINDOWS_PLATFORMS as WINDOWS,
+                                  RENDEZVOUS_FILE, compile_layer, compile_rendezvous,
+                                  model_identifiers, original_binary)
 from .runtime import PythonRuntime
-
-#: The Linux x86-64 binary folder of each FMI version; the Windows one, left out.
-PLATFORMS = {2: "linux64", 3: "x86_64-linux"}
-WINDOWS = {2: "win64", 3: "x86_64-windows"}
-
-NATIVE_SOURCE = Path(__file__).with_name("native.c")
-
-
-def original_binary(model_identifier: str) -> str:
-    """The file name pythonfmu's binary is renamed to, beside the native layer."""
-    return f"{model_identifier}_pythonfmu.so"
-
-
-def compile_native_layer(fmi_version: int, model_identifier: str, runtime: PythonRuntime,
-                         folder: Path) -> Path:
-    """``gcc`` the native layer of one FMU into ``folder/<model_identifier>.so``."""
-    (folder / "forwarders.inc").write_text(forwarders_source(fmi_version), encoding="utf-8")
-    output = folder / f"{model_identifier}.so"
-    defines = {"FMI_VERSION": str(fmi_version), "PLATFORM": f'"{PLATFORMS[fmi_version]}"',
-               "MODEL_IDENTIFIER": f'"{model_identifier}"',
-               "ORIGINAL_BINARY": f'"{original_binary(model_identifier)}"',
-               "PYTHON_LIBRARY": f'"{runtime.library.name}"',
-               "PYTHON_VERSION": f'"{runtime.version}"'}
-    compiler = shutil.which("gcc") or shutil.which("cc")
-    if compiler is None:
-        raise ValueError("a self-contained FMU's native layer is compiled with gcc, not found")
-    done = subprocess.run([compiler, "-O2", "-Wall", "-Werror", "-Wno-format-truncation",
-                           "-fPIC", "-shared", "-fvisibility=hidden",
-                           *(f"-D{k}={v}" for k, v in defines.items()),
-                           f"-I{runtime.include}", f"-I{HEADERS}", f"-I{folder}",
-                           "-o", str(output), str(NATIVE_SOURCE), "-ldl", "-lpthread"],
-                          capture_output=True, text=True)
-    if done.returncode != 0:
-        raise RuntimeError(f"compiling the native layer of {model_identifier} failed:\n"
-                           f"{done.stderr}")
-    return output
-
-
-def _model_identifiers(description: etree._Element) -> list[str]:
-    return [element.get("modelIdentifier") for element in description
-            if element.tag in ("CoSimulation", "ModelExchange")]
 
 
 def _self_contained_description(data: bytes) -> bytes:
@@ -192,12 +152,14 @@ def make_self_contained(fmu: Path, destination: Path, runtime: PythonRuntime,
         with zipfile.ZipFile(runtime_zip) as runtime_only:
             record = json.loads(runtime_only.read(RUNTIME_RECORD))
     with zipfile.ZipFile(fmu) as lean:
-        description = etree.fromstring(lean.read("modelDescription.xml"))
-        version = int(description.get("fmiVersion")[0])
-        identifiers = _model_identifiers(description)
+        description = lean.read("modelDescription.xml")
+        version = int(etree.fromstring(description).get("fmiVersion")[0])
+        identifiers = model_identifiers(description)
         platform = PLATFORMS[version]
         with tempfile.TemporaryDirectory(prefix="native_") as scratch, \
                 zipfile.ZipFile(target, "a", zipfile.ZIP_DEFLATED) as archive:
+            names = {Path(n).name for n in lean.namelist()
+                     if n.startswith(f"binaries/{platform}/")}
             for item in lean.infolist():
                 name = item.filename
                 if name.startswith(f"binaries/{WINDOWS[version]}/"):
@@ -209,17 +171,23 @@ def make_self_contained(fmu: Path, destination: Path, runtime: PythonRuntime,
                     data = _self_contained_description(data)
                 binary = Path(name)
                 if name.startswith(f"binaries/{platform}/") and binary.stem in identifiers:
-                    name = f"binaries/{platform}/{original_binary(binary.stem)}"
+                    if original_binary(binary.stem) in names:
+                        continue  # the lean layer: replaced by one that starts the bundled Python
+                    name = f"binaries/{platform}/{original_binary(binary.stem)}"  # pythonfmu's
                 archive.writestr(name, data)
                 if name.startswith("resources/") and name.endswith(".py"):
                     archive.writestr(importlib.util.cache_from_source(name),
                                      _bytecode(data, Path(scratch) / "module.py"))
             glibc = {tuple(record["glibc"])} if record else set()
             for identifier in identifiers:
-                layer = compile_native_layer(version, identifier, runtime, Path(scratch))
+                layer = compile_layer(version, identifier, Path(scratch), runtime)
                 archive.write(layer, f"binaries/{platform}/{identifier}.so")
                 glibc |= glibc_versions(layer.read_bytes())
-                glibc |= glibc_versions(lean.read(f"binaries/{platform}/{identifier}.so"))
+            if RENDEZVOUS_FILE not in names:  # a lean FMU of pythonfmu's alone
+                archive.write(compile_rendezvous(Path(scratch)),
+                              f"binaries/{platform}/{RENDEZVOUS_FILE}")
+            for name in names:
+                glibc |= glibc_versions(lean.read(f"binaries/{platform}/{name}"))
             if record is not None:
                 page = _documented(lean.read("documentation/index.html"), record,
                                    identifiers[0], platform, max(glibc))
@@ -238,10 +206,14 @@ def _bytecode(source: bytes, scratch: Path) -> bytes:
 
 
 def is_self_contained(fmu: Path) -> bool:
-    """Whether ``fmu`` is a self-contained FMU (with or without its own runtime)."""
+    """Whether ``fmu`` is a self-contained FMU (with or without its own runtime): one of ours
+    that needs no execution tool (a lean one needs the importer's Python)."""
     with zipfile.ZipFile(fmu) as archive:
-        return any(name.startswith("binaries/") and name.endswith("_pythonfmu.so")
-                   for name in archive.namelist())
+        names = set(archive.namelist())
+        description = etree.fromstring(archive.read("modelDescription.xml"))
+    ours = any(name.endswith("_pythonfmu.so") for name in names)
+    return ours and all(element.get("needsExecutionTool") == "false" for element in description
+                        if element.tag in ("CoSimulation", "ModelExchange"))
 
 
 def embedded_twin(fmu: Path, destination: Path, runtime: PythonRuntime) -> Path:

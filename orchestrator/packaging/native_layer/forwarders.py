@@ -3,10 +3,12 @@
 They are generated from the FMI headers fmpy ships (``fmpy/c-code``), so that every function
 the standard declares is exported with the standard's own signature (the headers' function
 declarations check it when the layer is compiled).  Each forwarder makes sure the calling
-thread keeps a Python thread state (``ENTER()``, :file:`native.c`), then calls the same
-function of pythonfmu's binary; a function that binary lacks returns an error status.  The
-instantiation functions first bring Python up (``BRING_UP()``), and report a failure through
-the importer's logger instead of crashing.  ``GetVersion`` and ``GetTypesPlatform`` return
+thread keeps a Python thread state (``ENTER()``, :file:`layer.c`), then calls the same
+function of pythonfmu's binary; a function that binary lacks returns an error status and
+says so through the instance's logger (``MISSING``).  The instantiation functions
+(``INSTANTIATE``) bring Python up under the process-wide lock, hand pythonfmu the resource
+folder in the form it reads, and report a failure through the importer's logger instead of
+crashing.  ``GetVersion`` and ``GetTypesPlatform`` return
 the header's constants: an importer may call them before anything is loaded.
 """
 
@@ -62,29 +64,36 @@ def functions(fmi_version: int) -> list[Function]:
     return [declared[name] for name in exported]
 
 
+#: The parameter of each instantiation function that names the resources.
+RESOURCE_PARAMETERS = ("fmuResourceLocation", "resourcePath")
+
+
 def _definition(function: Function, fmi_version: int) -> str:
     prefix = f"fmi{fmi_version}"
     signature = (f"FMI{fmi_version}_Export {function.returns} {function.name}"
                  f"({', '.join(function.declarations) or 'void'})")
-    arguments = ", ".join(function.names)
     if function.name == f"{prefix}GetVersion":
         return f"{signature}\n{{\n    return {prefix}Version;\n}}"
     if function.name == f"{prefix}GetTypesPlatform":
         return f"{signature}\n{{\n    return {prefix}TypesPlatform;\n}}"
     if function.name.startswith(f"{prefix}Instantiate"):
-        return (f"{signature}\n{{\n    BRING_UP();\n    ENTER();\n"
-                f"    if (real_{function.name} == NULL) {{ MISSING(\"{function.name}\"); return NULL; }}\n"
-                f"    {function.returns} instance = real_{function.name}({arguments});\n"
-                f"    INSTANTIATED();\n    return instance;\n}}")
+        (given,) = [n for n in function.names if n in RESOURCE_PARAMETERS]
+        arguments = ", ".join("handed" if n == given else n for n in function.names)
+        return (f"{signature}\n{{\n    INSTANTIATE({function.returns}, {function.name}, {given}, "
+                f"real_{function.name}({arguments}));\n}}")
     failed = {"void": "", f"{prefix}Status": f" {prefix}Error"}.get(function.returns, " NULL")
-    call = f"real_{function.name}({arguments});"
-    return (f"{signature}\n{{\n    ENTER();\n    if (real_{function.name} == NULL) return{failed};\n"
+    handle = function.names[0]
+    call = f"real_{function.name}({', '.join(function.names)});"
+    if function.name == f"{prefix}FreeInstance":
+        call += f"\n    FREED({handle});"
+    return (f"{signature}\n{{\n    ENTER();\n    if (real_{function.name} == NULL) {{\n"
+            f"        MISSING({handle}, \"{function.name}\");\n        return{failed};\n    }}\n"
             f"    {'' if function.returns == 'void' else 'return '}{call}\n}}")
 
 
 def forwarders_source(fmi_version: int) -> str:
     """The C source of the forwarders and of ``resolve(library)``, which looks up every
-    function of pythonfmu's binary (included by :file:`native.c`)."""
+    function of pythonfmu's binary (included by :file:`layer.c`)."""
     every = functions(fmi_version)
     pointers = [f"static {f.name}TYPE *real_{f.name};" for f in every]
     resolve = ["static void resolve(void *library)", "{"]
