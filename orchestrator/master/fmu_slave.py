@@ -175,8 +175,9 @@ def _drop_pythonfmu_guard(library) -> None:
     that now and then aborts a Python process at its normal exit with ``corrupted
     double-linked list`` (exit -6), after every result was written.  In a process that runs
     Python already the guard neither starts nor stops anything, so it is dropped right after
-    each instantiation, as the self-contained FMUs' native layer does; the hook then finds
-    nothing to reset.  An FMU without the function is left alone.
+    each instantiation; the hook then finds nothing to reset.  Our own FMUs' native layer
+    does this itself (and exports no such function): this serves FMUs built with pythonfmu
+    alone.  An FMU without the function is left alone.
     """
     try:
         drop = library.finalizePythonInterpreter

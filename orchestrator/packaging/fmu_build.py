@@ -39,8 +39,6 @@ import sys
 import tempfile
 import zipfile
 
-from .native_layer import add_layer
-
 #: The FMI versions built, with the folder each goes to under the build directory.
 FMI_VERSIONS = {2: "fmus", 3: "fmus3"}
 
@@ -344,6 +342,7 @@ def build_fmu(source: FmuSource, destination: Path, root: Path | None = None,
                 script, dest=destination if fmi_version == 3 else destination / f"{source.model}.fmu",
                 project_files=[staging / package, requirements],
                 documentation_folder=_documentation(source, staging)))
+        from .native_layer import add_layer  # lxml and fmpy's headers: not for `cosim --help`
         return add_layer(built)
 
 

@@ -26,12 +26,13 @@ _TYPES = {"Real": "real", "Float64": "real", "Integer": "integer", "Int32": "int
           "Boolean": "boolean"}
 
 
-def compile_host(folder: Path, fmi_version: int = 2) -> Path:
-    """``gcc`` the host for ``fmi_version`` into ``folder``; the executable's path."""
-    executable = folder / f"fmi{fmi_version}_host"
+def compile_host(folder: Path, fmi_version: int = 2, source: Path = SOURCE) -> Path:
+    """``gcc`` the host ``source`` (default: ``fmi_host.c``) for ``fmi_version`` into
+    ``folder`` (``fmi2_host``, ``stress2_host``...); the executable's path."""
+    executable = folder / f"{source.stem.replace('_host', '')}{fmi_version}_host"
     subprocess.run([shutil.which("gcc") or "cc", "-O2", "-Wall", "-Werror",
-                    f"-DFMI_VERSION={fmi_version}", "-o", str(executable), str(SOURCE), "-ldl"],
-                   check=True, capture_output=True, text=True)
+                    f"-DFMI_VERSION={fmi_version}", "-o", str(executable), str(source), "-ldl",
+                    "-lpthread"], check=True, capture_output=True, text=True)
     return executable
 
 

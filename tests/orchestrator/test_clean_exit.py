@@ -5,8 +5,10 @@ pythonfmu's and pythonfmu3's unload hook reads its interpreter guard after the C
 freed it; now and then that aborts the process at exit (``corrupted double-linked list``, exit
 -6: seen in the wheel test's API run).  valgrind shows the read every time, so the test runs
 the master under valgrind: one FMU of each FMI version instantiated, initialised, freed, and
-the interpreter left to exit normally.  With ``fmu_slave._drop_pythonfmu_guard`` removed it
-reports the read in ``finalizePythonInterpreter``.
+the interpreter left to exit normally.  Our FMUs' native layer drops the guard after each
+instantiation (``layer.c``; the master's ``fmu_slave._drop_pythonfmu_guard`` does it for FMUs
+of pythonfmu without it): with the layer's drop removed, valgrind reports the read in
+``finalizePythonInterpreter``.
 """
 
 import os

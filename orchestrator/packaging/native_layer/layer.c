@@ -26,7 +26,7 @@
  *   - pythonfmu's interpreter guard (finalizePythonInterpreter: its unload hook reads the
  *     guard after the C++ runtime has freed it) is dropped after each instantiation, unless
  *     pythonfmu started the interpreter itself (where the interpreter ran before, the guard
- *     holds nothing), and at exit before the C++ runtime's destructors run.
+ *     holds nothing), and at exit before the C++ runtime's destructors run (rendezvous.c).
  *   - A native thread without a Python thread state is given one it keeps (pythonfmu's
  *     PyGILState_Ensure/Release would make and free one at every call), freed when the
  *     thread ends (rendezvous.c).
@@ -76,6 +76,7 @@ static int running;                 /* Python runs (not left for pythonfmu to st
 static int guard_owns_python;       /* pythonfmu's binary started the interpreter */
 static void (*drop_guard)(void);    /* pythonfmu's finalizePythonInterpreter */
 static void (*keep_thread_state)(void); /* rendezvous_keep_thread_state */
+static void (*reset_at_exit)(void (*)(void)); /* rendezvous_reset_at_exit */
 static __thread int thread_kept;
 
 static void resolve(void *library);
@@ -119,6 +120,7 @@ __attribute__((constructor)) static void meet(void)
         return;
     }
     keep_thread_state = (void (*)(void))dlsym(library, "rendezvous_keep_thread_state");
+    reset_at_exit = (void (*)(void (*)(void)))dlsym(library, "rendezvous_reset_at_exit");
     meeting = find();
 }
 
@@ -365,7 +367,11 @@ static int find_python(char *failure)
         py = NULL;
         return 0;
 #else
-        return 1; /* pythonfmu's binary starts it, as it does without this layer */
+        /* pythonfmu's binary starts it, as it does without this layer; in UTF-8 mode, so
+         * that a folder name outside ASCII reads right under the C locale of a bare host */
+        int *utf8_mode = (int *)dlsym(RTLD_DEFAULT, "Py_UTF8Mode");
+        if (utf8_mode != NULL) *utf8_mode = 1;
+        return 1;
 #endif
     }
 #ifdef BUNDLED_PYTHON
@@ -373,13 +379,6 @@ static int find_python(char *failure)
 #else
     return 1;
 #endif
-}
-
-/* At exit (or when the host unloads this layer): pythonfmu's guard reset while it still
- * exists, before the C++ runtime destroys it, so that its unload hook finds nothing. */
-static void reset_guard(void)
-{
-    drop_guard();
 }
 
 static int bring_up(char *failure)
@@ -399,7 +398,7 @@ static int bring_up(char *failure)
     }
     resolve(library);
     drop_guard = (void (*)(void))dlsym(library, "finalizePythonInterpreter");
-    if (drop_guard != NULL) atexit(reset_guard); /* runs before pythonfmu's static destructors */
+    if (drop_guard != NULL) reset_at_exit(drop_guard);
     ready = 1;
     return 1;
 }

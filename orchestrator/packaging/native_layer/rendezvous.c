@@ -6,8 +6,9 @@
  * process has one, whichever FMU came first and whichever has been unloaded since.
  *
  * It holds the lock under which layers load and start Python and instantiate, what the
- * interpreter a layer started is, and the thread states the layers keep for native threads:
- * a state made for a thread (rendezvous_keep_thread_state) is freed when that thread ends.
+ * interpreter a layer started is, the thread states the layers keep for native threads (a
+ * state made for a thread, rendezvous_keep_thread_state, is freed when that thread ends), and
+ * the resets of pythonfmu's guards at exit (rendezvous_reset_at_exit).
  */
 #define _GNU_SOURCE /* PTHREAD_RECURSIVE_MUTEX_INITIALIZER_NP */
 #include <pthread.h>
@@ -41,6 +42,22 @@ __attribute__((visibility("default"))) struct rendezvous *rendezvous(void)
 {
     pthread_once(&key_once, make_key);
     return &meeting;
+}
+
+extern void *__dso_handle;
+extern int __cxa_atexit(void (*)(void *), void *, void *);
+
+static void reset(void *guard)
+{
+    ((void (*)(void))guard)();
+}
+
+/* Registered right after pythonfmu's binary is loaded, so run at exit before that binary's
+ * C++ static destructors; as this library's, never when a layer is unloaded (a lean FMU's
+ * guard may own the interpreter: resetting it finalizes Python). */
+__attribute__((visibility("default"))) void rendezvous_reset_at_exit(void (*guard)(void))
+{
+    __cxa_atexit(reset, (void *)guard, &__dso_handle);
 }
 
 __attribute__((visibility("default"))) void rendezvous_keep_thread_state(void)

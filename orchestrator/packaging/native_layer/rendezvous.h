@@ -56,4 +56,8 @@ struct rendezvous *rendezvous(void);
 /* Give the calling thread a Python thread state it keeps until it ends, where it has none. */
 void rendezvous_keep_thread_state(void);
 
+/* Call guard (pythonfmu's finalizePythonInterpreter) at exit, before the C++ destructors of
+ * the binary loaded just now. */
+void rendezvous_reset_at_exit(void (*guard)(void));
+
 #endif
