@@ -18,10 +18,11 @@
  *                             "(null)" passes NULL)
  *   churn N FMU               one instance; N short-lived threads, one after another, each
  *                             calls GetReal once; prints "rss K: KB" after every N/10 threads
- *   reload STEPS N FOLDER BINARY TOKEN VRS
- *                             N times: renames FOLDER.(k-1) to FOLDER.k (the folder of the
- *                             run before is gone), loads FOLDER.k/BINARY, one run with the
- *                             resource location of FOLDER.k/resources, dlclose
+ *   reload STEPS N FOLDER BINARY TOKEN VRS FOLDER BINARY TOKEN VRS
+ *                             N runs, of the two FMUs in turn (BINARY relative to the FMU's
+ *                             FOLDER): loads it, one run with the resource location of its
+ *                             folder, dlclose, then renames that folder to FOLDER.k+1 (the
+ *                             folder of every run before, the first among them, is gone)
  *
  * --preload dlopens LIBRARY with RTLD_GLOBAL first: a host that links a libpython of its own
  * without starting it.  Exit codes: 0 done (NULL instances included), 1 a failed call, 2 usage.
@@ -262,25 +263,27 @@ int main(int argc, char **argv)
         ((FreeInstance)symbol(&run, F("FreeInstance")))(churned);
     } else if (strcmp(mode, "reload") == 0) {
         int steps = atoi(argv[2]), n = atoi(argv[3]);
-        if (n < 1 || argc != 8) return 2;
-        const char *folder = argv[4];
-        char before[4096], now[4096], binary[8192], resource[8192];
+        if (n < 1 || argc != 12) return 2;
+        char folder[2][4096 + 16], binary[8192], resource[8192];
+        for (int i = 0; i < 2; i++) snprintf(folder[i], sizeof folder[i], "%s", argv[4 + 4 * i]);
         for (int k = 0; k < n; k++) {
-            snprintf(now, sizeof now, "%s.%d", folder, k);
-            if (k > 0 && rename(before, now) != 0) fail("rename", now);
-            snprintf(binary, sizeof binary, "%s/%s", now, argv[5]);
+            char **fmu = argv + 4 + 4 * (k % 2), *path = folder[k % 2];
+            snprintf(binary, sizeof binary, "%s/%s", path, fmu[1]);
 #if FMI_VERSION == 2
-            snprintf(resource, sizeof resource, "file://%s/resources", now);
+            snprintf(resource, sizeof resource, "file://%s/resources", path);
 #else
-            snprintf(resource, sizeof resource, "%s/resources/", now);
+            snprintf(resource, sizeof resource, "%s/resources/", path);
 #endif
-            char *fmu[] = {binary, argv[6], resource, argv[7]};
+            char *given[] = {binary, fmu[2], resource, fmu[3]};
             snprintf(label, sizeof label, "reload%d", k);
-            Run run = describe(fmu, steps, label);
+            Run run = describe(given, steps, label);
             execute(&run);
             printf("%s\n", run.result);
             if (dlclose(run.library) != 0) fail("dlclose", label);
-            snprintf(before, sizeof before, "%s", now);
+            char moved[4096]; /* the folder it ran from is gone: moved to a new name */
+            snprintf(moved, sizeof moved, "%s.%d", fmu[0], k + 1);
+            if (rename(path, moved) != 0) fail("rename", moved);
+            snprintf(path, sizeof folder[0], "%s", moved);
         }
     } else {
         return 2;

@@ -206,15 +206,16 @@ def test_thread_states_of_ended_threads_are_freed(stress_hosts, self_contained, 
 
 
 @VERSIONS
-def test_unloaded_and_loaded_again_from_a_new_folder_fifty_times(stress_hosts, self_contained,
-                                                                 tmp_path, version):
-    """Each time the folder of the run before is gone (before: the second load failed with
-    ``No module named 'contextvars'``: the interpreter kept the first folder's paths)."""
-    fmu = Unpacked(self_contained[version]["FuzzyController"], tmp_path)
-    first = _values(_lines(_host(stress_hosts[version], "apart", 20, 1, *fmu.arguments())))
-    base = tmp_path / "reloaded"
-    fmu.root.rename(f"{base}.0")
-    done = _host(stress_hosts[version], "reload", 20, 50, base, fmu.relative, fmu.token,
-                 fmu.outputs)
-    assert _values(_lines(done)) == first * 50
-    assert [p.name for p in tmp_path.glob("reloaded.*")] == ["reloaded.49"]
+def test_unloaded_and_loaded_again_from_new_folders_fifty_times(stress_hosts, self_contained,
+                                                                tmp_path, version):
+    """Two FMUs in turn, each unloaded and its folder moved away after its run, the first
+    FMU's (whose Python runs) among them (before: the second FMU failed with ``No module
+    named 'contextvars'``: the interpreter kept the vanished folder's paths)."""
+    fmus = [Unpacked(self_contained[version][m], tmp_path / m)
+            for m in ("SquareTrajectory", "FuzzyController")]
+    each = [_values(_lines(_host(stress_hosts[version], "apart", 20, 1, *fmu.arguments())))[0]
+            for fmu in fmus]
+    arguments = [a for f in fmus for a in (f.root, f.relative, f.token, f.outputs)]
+    done = _host(stress_hosts[version], "reload", 20, 50, *arguments)
+    assert _values(_lines(done)) == each * 25
+    assert not any(fmu.root.exists() for fmu in fmus)
