@@ -1,4 +1,5 @@
-"""Each probe in a child process: a crash or a hang becomes a verdict, never a dead checker.
+"""Each probe in a child process: a crash or a hang becomes a verdict, never a dead checker,
+and a killed checker leaves no probe behind (each dies with it: PR_SET_PDEATHSIG).
 
 The child is ``python -m fmu_probes`` (:mod:`.fmu_probes`) in an interpreter of the caller's
 choice, in a folder of its own whose only addition to ``sys.path`` holds nothing but the
@@ -27,6 +28,7 @@ PROBES = Path(__file__).parent / "fmu_probes"
 JOURNAL_VARIABLE = "FMU_CHECK_JOURNAL"
 
 from . import HANG_TIMEOUT
+from .fmu_probes import PARENT_VARIABLE
 
 #: The probe processes running now (each its own process group), killed if the checker is
 #: interrupted or fails: a child never outlives the checker.
@@ -79,7 +81,8 @@ def child_environment(journal: Path, root: Path) -> dict:
     env = {k: v for k, v in os.environ.items()
            if k not in ("PYTHONPATH", "PYTHONHOME", "PYTHONSTARTUP", "VIRTUAL_ENV")}
     env.update(PYTHONPATH=str(root), PYTHONNOUSERSITE="1", PYTHONUNBUFFERED="1",
-               TMPDIR=str(journal.parent), **{JOURNAL_VARIABLE: str(journal)})
+               TMPDIR=str(journal.parent), **{JOURNAL_VARIABLE: str(journal),
+                                              PARENT_VARIABLE: str(os.getpid())})
     return env
 
 
@@ -119,7 +122,7 @@ def run_probe(probe: str, spec: dict, python=None, hang_timeout: float = HANG_TI
     Parameters
     ----------
     probe : str
-        A key of ``fmu_probes.contract.PROBES`` or ``fmu_probes.sequences.PROBES``.
+        A key of ``PROBES`` of ``fmu_probes.contract``, ``.hosting`` or ``.sequences``.
     spec : dict
         JSON data: ``fmu`` and what the probe takes (see :class:`.fmu_probes.driving.Drive`).
     python : path, optional

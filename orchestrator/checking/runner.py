@@ -14,8 +14,11 @@ import fmpy
 from . import static
 from .crash_shrinking import crashed_sequence, shrink
 from .fmu_probes.calls import describe
-from .fmu_probes.contract import PROBES
+from .fmu_probes import contract, hosting
 from .isolation import HANG_TIMEOUT, kill_running_probes, run_probe
+
+#: The probes' rows, in table order: the FMI contract, then what real hosts do.
+PROBES = {**contract.PROBES, **hosting.PROBES}
 
 #: Verdicts under which a row holds (``n/a``: the FMU declares nothing the row could check).
 PASSING = ("holds", "n/a")

@@ -180,3 +180,78 @@ def test_an_fmu_in_c_that_refuses_nothing_is_checked_row_by_row(built_fmus, clea
     assert rows["sequences"]["verdict"] == "fails"
     assert "logged nothing" in rows["sequences"]["detail"]
     assert all(row["verdict"] in ("holds", "n/a", "fails") for row in rows.values()), rows
+
+
+HOSTING = ["concurrent_instantiation", "resource_forms", "awkward_folder", "unload_and_reload",
+           "thread_churn"]
+
+
+def _without_the_layer(fmu: Path, destination: Path) -> Path:
+    """``fmu`` (FMI 2.0) as pythonfmu alone builds it: its binary pythonfmu's, no layer."""
+    identifier = fmpy.read_model_description(str(fmu)).coSimulation.modelIdentifier
+    with zipfile.ZipFile(fmu) as source:
+        original = source.read(f"binaries/linux64/{identifier}_pythonfmu.so")
+
+    def change(name, data):
+        if name == f"binaries/linux64/{identifier}.so":
+            return original
+        return None if name.startswith("binaries/linux64/") else data
+    return _rewritten(fmu, destination, change)
+
+
+def test_the_rows_of_what_real_hosts_do_hold_on_ours_and_show_pythonfmus_binary_alone(
+        built_fmus, clean_room, tmp_path):
+    """Every resource form, a folder with a space and non-ASCII letters: pythonfmu's own
+    binary crashes in fmi2Instantiate (it decodes only %20 and strips only "file://"); with
+    our layer in front of it every row holds."""
+    code, rows, out = cosim_check([built_fmus["FlexibleRobot"]], clean_room, tmp_path,
+                                  *(f"--only={name}" for name in HOSTING))
+    assert code == 0 and all(rows[name]["verdict"] == "holds" for name in HOSTING), out
+    (tmp_path / "bare").mkdir()
+    bare = _without_the_layer(built_fmus["FlexibleRobot"], tmp_path / "bare" / "FlexibleRobot.fmu")
+    code, rows, out = cosim_check([bare], clean_room, tmp_path / "bare",
+                                  "--only=resource_forms", "--only=awkward_folder")
+    assert code == 1, out
+    assert rows["resource_forms"]["verdict"] == "crashed", rows["resource_forms"]
+    assert "fmi2Instantiate" in rows["resource_forms"]["detail"]
+    assert rows["awkward_folder"]["verdict"] == "crashed", rows["awkward_folder"]
+
+
+def _probes_of(checker: int) -> list[int]:
+    """The processes started by the checker ``checker`` (their environment names it)."""
+    found = []
+    for environ in Path("/proc").glob("[0-9]*/environ"):
+        try:
+            if f"FMU_CHECK_PARENT={checker}\0".encode() in environ.read_bytes():
+                found.append(int(environ.parent.name))
+        except OSError:  # ended meanwhile, or not ours to read
+            pass
+    return found
+
+
+@pytest.mark.parametrize("how", ["SIGTERM", "SIGKILL"])
+def test_a_killed_checker_leaves_no_probe_running(built_fmus, clean_room, tmp_path, how):
+    """A probe runs in a session of its own (a terminal's Ctrl-C does not reach it): it dies
+    with its checker however the checker ends (before: a probe kept a core busy for 100
+    minutes after an interrupted run)."""
+    import signal
+    import time
+    checker = subprocess.Popen([sys.executable, "-m", "flexible_robot_cosim.orchestrator", "check",
+                                str(built_fmus["SquareTrajectory"]), "--python",
+                                str(clean_room.python), "--sequences", "100000", "--only",
+                                "sequences"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        deadline = time.monotonic() + 60
+        while not _probes_of(checker.pid) and time.monotonic() < deadline:
+            time.sleep(0.1)
+        probes = _probes_of(checker.pid)
+        assert probes, "no probe started"
+        checker.send_signal(getattr(signal, how))
+        checker.wait(timeout=30)
+        deadline = time.monotonic() + 10
+        while _probes_of(checker.pid) and time.monotonic() < deadline:
+            time.sleep(0.1)
+        assert not _probes_of(checker.pid), f"probes {_probes_of(checker.pid)} outlived the checker"
+    finally:
+        if checker.poll() is None:
+            checker.kill()

@@ -12,13 +12,16 @@ import os
 import sys
 import traceback
 
-from . import contract, instance
+from . import contract, hosting, instance
+from . import PARENT_VARIABLE
 from .driving import NotApplicable
 
 
 def _probe(name):
     if name in contract.PROBES:
         return contract.PROBES[name][0]
+    if name in hosting.PROBES:
+        return hosting.PROBES[name][0]
     from . import sequences  # hypothesis is needed by these only
     return sequences.PROBES[name][0]
 
@@ -40,7 +43,22 @@ def main(argv) -> dict:
     return {"verdict": "holds", **done}
 
 
+def die_with_the_checker() -> None:
+    """Be killed (SIGKILL) when the checker that started this probe ends, however it ends
+    (Linux's PR_SET_PDEATHSIG; the probe runs in a session of its own, so a terminal's
+    signals do not reach it); where the checker is gone already, end now."""
+    parent = os.environ.get(PARENT_VARIABLE)
+    if parent is None or not sys.platform.startswith("linux"):
+        return
+    import ctypes
+    import signal
+    ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGKILL, 0, 0, 0)  # PR_SET_PDEATHSIG
+    if os.getppid() != int(parent):
+        os._exit(1)
+
+
 if __name__ == "__main__":
+    die_with_the_checker()
     verdict = main(sys.argv)
     with open(sys.argv[3] + ".part", "w", encoding="utf-8") as stream:
         json.dump(verdict, stream)

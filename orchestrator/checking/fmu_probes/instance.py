@@ -165,14 +165,36 @@ def input_and_output_names(fmu):
     return inputs, outputs
 
 
+#: ``Instance(resource=...)``'s default: the resource location fmpy computes.
+RESOURCE_AS_FMPY = object()
+
+
+def _hand_resource(slave, function: str, position: int, resource) -> None:
+    """Make ``slave``'s instantiation hand ``resource`` (text, or None for NULL) as argument
+    ``position`` of ``function`` instead of the location fmpy computes."""
+    if resource is RESOURCE_AS_FMPY:
+        return
+    original = getattr(slave, function)
+    given = None if resource is None else resource.encode("utf-8")
+
+    def instantiate(*arguments):
+        return original(*arguments[:position], given, *arguments[position + 1:])
+    setattr(slave, function, instantiate)
+
+
 class Instance:
     """One instantiated FMU with name-based access and its captured log.
+
+    ``folder`` is where the FMU was extracted (default: this process's one extraction);
+    ``resource``, the resource location handed to the instantiation (default: fmpy's).
 
     ``log`` holds ``(status, category, message)`` of every message the FMU sent.
     """
 
-    def __init__(self, fmu: Path, instance_name: str):
-        self.description, folder = description_and_folder(fmu)
+    def __init__(self, fmu: Path, instance_name: str, folder: Path | None = None,
+                 resource=RESOURCE_AS_FMPY):
+        self.description, extracted = description_and_folder(fmu)
+        folder = str(folder or extracted)
         self.variables = {v.name: v for v in self.description.modelVariables}
         self.log: list[tuple[int, str, str]] = []
         #: 2 or 3, from the model description.
@@ -187,12 +209,14 @@ class Instance:
         if self.fmi_version == 3:
             slave = FMU3Slave(guid=self.description.instantiationToken, unzipDirectory=folder,
                               modelIdentifier=identifier, instanceName=instance_name)
+            _hand_resource(slave, "fmi3InstantiateCoSimulation", 2, resource)
             slave.instantiate(loggingOn=True,
                               logMessage=lambda environment, *entry: keep(*entry))
             self.slave = _Journaled(Fmi3AsFmi2(slave), 3)
             return
         slave = FMU2Slave(guid=self.description.guid, unzipDirectory=folder,
                           modelIdentifier=identifier, instanceName=instance_name)
+        _hand_resource(slave, "fmi2Instantiate", 3, resource)
         self._callbacks = fmi2CallbackFunctions()  # owns the C callbacks while the instance lives
         key = len(_fmi2_logs) + 1
         _fmi2_logs[key] = keep
