@@ -1,13 +1,12 @@
 """Self-contained FMUs: Linux x86-64 FMUs that bring the Python they need.
 
 A lean FMU of ``cosim build`` runs its model in the importer's Python, so a C or C++ tool
-has to be pointed at one (``LD_PRELOAD``, ``PYTHONHOME``, ``PYTHONPATH``) and pays for a
-Python thread state at every call.  A self-contained FMU carries, under
-``resources/python/``, this interpreter's shared library, its standard library and the
-FMU's requirements (:mod:`.runtime`), and its binary is a small native layer of ours
-(:file:`native.c`, with the forwarders of :mod:`.forwarders`) in front of pythonfmu's, which
-starts that Python where the process has none and keeps the host's where it has one
-(:mod:`.build`).  It needs gcc and this interpreter's headers to be built.
+has to be pointed at one (``LD_PRELOAD``, ``PYTHONHOME``, ``PYTHONPATH``).  A self-contained
+FMU carries, under ``resources/python/``, this interpreter's shared library, its standard
+library and the FMU's requirements (:mod:`.runtime`), and its binary is the native layer
+(:mod:`..native_layer`) built to start that Python where the process has none and to keep
+the host's where it has one (:mod:`.build`).  It needs gcc and this interpreter's headers
+to be built.
 """
 
 from __future__ import annotations
