@@ -75,7 +75,7 @@ def resource_forms(fmi_version: int, resources: Path) -> dict:
         return {"path with its separator": f"{resources}/", "path without it": str(resources),
                 "NULL": None}
     uri = resources.as_uri()
-    return {"file:///, percent-encoded": uri, "file:/": f"file:{resources}",
+    return {"file:/// percent-encoded": uri, "file:/": f"file:{resources}",
             "file://localhost/": f"file://localhost{resources}", "a trailing /": f"{uri}/",
             "%2F for /": uri.replace("/", "%2F").replace("file:%2F%2F%2F", "file:///")}
 
