@@ -22,6 +22,7 @@ import pytest
 from flexible_robot_cosim.orchestrator.packaging.export import python_environment
 from flexible_robot_cosim.orchestrator.packaging.native_layer import LINUX_PLATFORMS
 
+from tests.clean_room_venv import clean_environment
 from tests.hosts.c_host import compile_host
 from tests.long_forms import long_form, short_or_long
 from tests.shared_artefacts import artefact, made_once
@@ -30,8 +31,9 @@ pytestmark = pytest.mark.slow
 
 VERSIONS = pytest.mark.parametrize("version", [2, 3], ids=["fmi2", "fmi3"])
 STRESS_SOURCE = Path(__file__).parent.parent / "hosts" / "stress_host.c"
-#: A folder name with a space and letters outside ASCII, as users' folders have.
-AWKWARD = "unpacked zoë ü"
+#: A folder name with a space and letters outside ASCII, as users' folders have, and the
+#: triple quote that once broke out of the Python source the layer built from paths.
+AWKWARD = "unpacked zoë ü '''"
 #: Processes of the concurrent first instantiation (each a first one): 100 in ``make bench``.
 REPETITIONS = short_or_long(3, 100)
 
@@ -130,7 +132,7 @@ def _forms(fmu: Unpacked) -> list:
 
 @VERSIONS
 @pytest.mark.parametrize("kind", ["lean", "self_contained"])
-def test_every_resource_location_form_in_a_folder_with_a_space_and_non_ascii_letters(
+def test_every_resource_location_form_in_a_folder_with_a_space_non_ascii_letters_and_quotes(
         stress_hosts, self_contained, fmus_by_version, tmp_path, version, kind):
     """Each form gives the plain form's values (before: SIGSEGV for ``file:/p`` and
     ``file://localhost/p``, lean FMUs too, and for ``%2F`` or percent-encoded UTF-8;
@@ -219,3 +221,35 @@ def test_unloaded_and_loaded_again_from_new_folders_fifty_times(stress_hosts, se
     done = _host(stress_hosts[version], "reload", 20, 50, *arguments)
     assert _values(_lines(done)) == each * 25
     assert not any(fmu.root.exists() for fmu in fmus)
+
+
+_MISSING_FUNCTION = """
+import ctypes, sys
+import fmpy
+from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
+from fmpy.logging import addLoggerProxy
+description = fmpy.read_model_description(sys.argv[1])
+slave = FMU2Slave(guid=description.guid, unzipDirectory=fmpy.extract(sys.argv[1]),
+                  modelIdentifier=description.coSimulation.modelIdentifier, instanceName="me")
+messages = []
+def logger(environment, name, status, category, message):
+    messages.append(message.decode())
+callbacks = fmi2CallbackFunctions(logger=fmi2CallbackLoggerTYPE(logger))
+addLoggerProxy(ctypes.byref(callbacks))  # FMI 2.0's message is a printf format: formatted
+slave.instantiate(callbacks=callbacks, loggingOn=True)
+set_time = slave.dll.fmi2SetTime
+set_time.argtypes, set_time.restype = [ctypes.c_void_p, ctypes.c_double], ctypes.c_int
+print(set_time(slave.component, 0.0), messages[-1] if messages else "no message")
+"""
+
+
+def test_a_model_exchange_function_pythonfmu_lacks_is_an_error_with_a_message(built_fmus,
+                                                                              clean_room):
+    """pythonfmu 0.7's binary lacks 10 Model Exchange functions the FMI 2.0 header declares:
+    the layer returns fmi2Error and says why through the instance's logger (before: no word)."""
+    done = subprocess.run([str(clean_room.python), "-c", _MISSING_FUNCTION,
+                           str(built_fmus["FlexibleRobot"])], capture_output=True, text=True,
+                          env=clean_environment(), timeout=120)
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert done.stdout.strip() == ("3 FlexibleRobot: fmi2SetTime is not implemented "
+                                   "(pythonfmu's binary has no such function)"), done.stdout
