@@ -46,7 +46,8 @@ def _table(stdout):
 
 
 @VERSIONS
-def test_each_fmu_carries_its_python_and_needs_no_execution_tool(self_contained, version):
+def test_each_fmu_carries_its_python_and_needs_no_execution_tool(self_contained, tmp_path,
+                                                                  version):
     for model, fmu in self_contained[version].items():
         description = fmpy.read_model_description(str(fmu))
         kinds = [k for k in (description.coSimulation, description.modelExchange) if k]
@@ -69,6 +70,12 @@ def test_each_fmu_carries_its_python_and_needs_no_execution_tool(self_contained,
                 sections = _section_names(archive.read(binary))
                 assert ".dynsym" in sections and not any(
                     s.startswith(".debug") for s in sections), (model, binary, sections)
+                # and of the build machine's search paths, as binutils' readelf reads them
+                extracted = tmp_path / Path(binary).name
+                extracted.write_bytes(archive.read(binary))
+                dynamic = subprocess.run(["readelf", "-d", str(extracted)], check=True,
+                                         capture_output=True, text=True).stdout
+                assert "(NEEDED)" in dynamic and "PATH)" not in dynamic, (model, binary, dynamic)
         assert fmu.stat().st_size < 100e6, (model, fmu.stat().st_size)
         with zipfile.ZipFile(fmu) as archive:
             page = archive.read("documentation/index.html").decode()

@@ -12,10 +12,11 @@ installers, ``site-packages``; each package's tests, C headers, Cython and Fortr
 type stubs) and, of scipy, every subpackage but those the FMUs use
 (:data:`SUBPACKAGES`); the interpreter's own binaries (libpython and ``lib-dynload/``) lose
 their debugging information (``strip --strip-debug``: 17 of libpython's 23 MB here, nothing
-the loader maps).  Everything is compiled to bytecode here, checked by nothing but its
-presence (an unpacked zip gives its files other times than those a timestamped ``.pyc``
-records: Python would parse every module again at every start, about 6 s), and the FMU
-never writes into the folder it was unpacked to.
+the loader maps) and the build machine's library search paths (:func:`remove_search_paths`).
+Everything is compiled to bytecode here, checked by nothing but its presence (an unpacked
+zip gives its files other times than those a timestamped ``.pyc`` records: Python would
+parse every module again at every start, about 6 s), and the FMU never writes into the
+folder it was unpacked to.
 """
 
 from __future__ import annotations
@@ -27,6 +28,7 @@ from pathlib import Path
 import py_compile
 import re
 import shutil
+import struct
 import subprocess
 import sys
 import sysconfig
@@ -91,8 +93,11 @@ class PythonRuntime:
         shutil.copy2(self.library, lib / self.library.name)
         shutil.copytree(self.stdlib, lib / f"python{self.version}", symlinks=False,
                         ignore=_left_out_of_stdlib(self.stdlib))
-        _strip_debugging_information([lib / self.library.name,
-                                      *(lib / f"python{self.version}" / "lib-dynload").glob("*.so")])
+        binaries = [lib / self.library.name,
+                    *(lib / f"python{self.version}" / "lib-dynload").glob("*.so")]
+        _strip_debugging_information(binaries)
+        for binary in binaries:
+            remove_search_paths(binary)
         site = destination / "site-packages"
         site.mkdir()
         for requirement in requirements:
@@ -112,6 +117,31 @@ def _strip_debugging_information(binaries) -> None:
     binaries = [str(b) for b in binaries]
     if binaries:
         subprocess.run([strip, "--strip-debug", *binaries], check=True, capture_output=True)
+
+
+_DT_NULL, _DT_RPATH, _DT_RUNPATH = 0, 15, 29
+
+
+def remove_search_paths(binary: Path) -> None:
+    """Remove the library search paths (``DT_RUNPATH``, ``DT_RPATH``) a 64-bit ELF library was
+    linked with, in place, as ``patchelf --remove-rpath`` does: the build machine's folders
+    (``/root/.pyenv/versions/3.11.7/lib`` here) must not be searched on the target's."""
+    data = bytearray(binary.read_bytes())
+    header, = struct.unpack_from("<Q", data, 0x20)
+    size, count = struct.unpack_from("<HH", data, 0x36)
+    dynamic = [struct.unpack_from("<IIQQQQ", data, header + i * size) for i in range(count)]
+    for kind, _, offset, _, _, length in dynamic:
+        if kind != 2:  # PT_DYNAMIC
+            continue
+        entries = [struct.unpack_from("<qQ", data, offset + 16 * i) for i in range(length // 16)]
+        end = next(i for i, (tag, _) in enumerate(entries) if tag == _DT_NULL)
+        kept = [e for e in entries[:end] if e[0] not in (_DT_RPATH, _DT_RUNPATH)]
+        if len(kept) == end:
+            return
+        for i, (tag, value) in enumerate(kept + [(_DT_NULL, 0)] * (len(entries) - len(kept))):
+            struct.pack_into("<qQ", data, offset + 16 * i, tag, value)
+        binary.write_bytes(bytes(data))
+        return
 
 
 def _left_out_of_stdlib(stdlib: Path):
