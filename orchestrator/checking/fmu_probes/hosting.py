@@ -12,6 +12,7 @@ before shows as a difference, a failed instantiation or a crash.
 from __future__ import annotations
 
 import ctypes
+import os
 from pathlib import Path
 import shutil
 import tempfile
@@ -22,7 +23,7 @@ import fmpy
 from . import journal
 from .contract import _assert_unchanged, _undisturbed
 from .driving import Drive, NotApplicable
-from .instance import Instance, description_and_folder, open_instance
+from .instance import description_and_folder, open_instance
 
 #: Threads of the concurrent instantiation, steps of each run.
 THREADS, STEPS = 4, 10
@@ -32,14 +33,9 @@ AWKWARD_FOLDER = "folder with space zoë ü"
 
 def _run(drive, name, **where):
     """Instantiate (``where``: Instance's folder and resource), initialise, run STEPS, free."""
-    instance = Instance(drive.fmu, name, **where)
-    try:
+    with open_instance(drive.fmu, name, **where) as instance:
         drive.initialize(instance)
         return drive.run(instance, STEPS)
-    finally:
-        if not instance.fatal():
-            instance.slave.terminate()
-        instance.slave.freeInstance()
 
 
 def concurrent_instantiation(spec):
@@ -126,11 +122,9 @@ def unload_and_reload(spec):
         folder = Path(scratch) / "reload0"
         fmpy.extract(drive.fmu, str(folder))
         for k in range(RELOADS):
-            instance = Instance(drive.fmu, f"reload{k}", folder=folder)
-            drive.initialize(instance)
-            rows = drive.run(instance, STEPS)
-            instance.slave.terminate()
-            instance.slave.freeInstance()
+            with open_instance(drive.fmu, f"reload{k}", folder=folder) as instance:
+                drive.initialize(instance)
+                rows = drive.run(instance, STEPS)
             journal.write({"call": f"unload the binary (load {k + 1})"})
             instance.slave.freeLibrary()
             _assert_unchanged(rows, expected, f"{k} unloads and loads from new folders")
@@ -146,7 +140,7 @@ CHURN_THREADS, CHURN_BOUND_KB = 2000, 1024
 
 def _resident_kb() -> int:
     with open("/proc/self/statm") as statm:
-        return int(statm.read().split()[1]) * (ctypes.CDLL(None).getpagesize() // 1024)
+        return int(statm.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") // 1024
 
 
 def thread_churn(spec):

@@ -271,13 +271,14 @@ class Instance:
 
 
 @contextmanager
-def open_instance(fmu: Path, instance_name: str = "instance"):
-    """Yield an :class:`Instance`; terminate it (unless it failed fatally) and free it.
+def open_instance(fmu: Path, instance_name: str = "instance", **where):
+    """Yield an :class:`Instance` (``where``: its ``folder`` and ``resource``); terminate it
+    (unless it failed fatally) and free it.
 
     After ``fmi2Fatal`` only ``fmi2FreeInstance`` may be called (FMI 2.0, 4.2.4); a
     pythonfmu FMU crashes the process at a later garbage collection otherwise.
     """
-    instance = Instance(fmu, instance_name)
+    instance = Instance(fmu, instance_name, **where)
     try:
         yield instance
     finally:

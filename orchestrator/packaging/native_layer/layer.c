@@ -72,7 +72,6 @@ static struct rendezvous *meeting;  /* the process's; NULL where its library is 
 static char meeting_failure[MESSAGE_SIZE];
 static struct python_api *py;       /* meeting->api once Python is found */
 static int ready;                   /* pythonfmu's binary loaded, Python found */
-static int running;                 /* Python runs (not left for pythonfmu to start) */
 static int guard_owns_python;       /* pythonfmu's binary started the interpreter */
 static void (*drop_guard)(void);    /* pythonfmu's finalizePythonInterpreter */
 static void (*keep_thread_state)(void); /* rendezvous_keep_thread_state */
@@ -479,8 +478,7 @@ static int entry_importable(const char *resources, char *failure)
 /* Whether the process's Python runs (rather than being left for pythonfmu to start). */
 static int running_now(void)
 {
-    if (!running && py != NULL && py->IsInitialized()) running = 1;
-    return running;
+    return py != NULL && py->IsInitialized();
 }
 
 static void keep_thread(void)
