@@ -1,4 +1,8 @@
-"""``cosim check``'s table for each FMU: the static checks, the contract, the call sequences."""
+"""``cosim check``'s table for each FMU: the static checks, the contract, the call sequences.
+
+A co-simulation FMU gets the rows of the FMI contract, of what real hosts do and its call
+sequences; a Model Exchange FMU the rows of Model Exchange and its call sequences; an FMU
+with both interfaces all of them."""
 
 from __future__ import annotations
 
@@ -14,11 +18,14 @@ import fmpy
 from . import static
 from .crash_shrinking import crashed_sequence, shrink
 from .fmu_probes.calls import describe
-from .fmu_probes import contract, hosting
+from .fmu_probes import contract, hosting, model_exchange
 from .isolation import HANG_TIMEOUT, kill_running_probes, run_probe
 
-#: The probes' rows, in table order: the FMI contract, then what real hosts do.
+#: The probes' rows of a co-simulation FMU, in table order: the FMI contract, then what real
+#: hosts do.
 PROBES = {**contract.PROBES, **hosting.PROBES}
+#: The rows of a Model Exchange FMU.
+MODEL_EXCHANGE_PROBES = model_exchange.PROBES
 
 #: Verdicts under which a row holds (``n/a``: the FMU declares nothing the row could check).
 PASSING = ("holds", "n/a")
@@ -110,13 +117,19 @@ class CheckOptions:
     checks: tuple | None = None
 
 
-#: The key of the call sequences' row.
-SEQUENCES = "sequences"
+#: The key of the call sequences' row (of the co-simulation and the Model Exchange interface).
+SEQUENCES, MODEL_EXCHANGE_SEQUENCES = "sequences", "me_sequences"
+
+#: Per interface (the model description's attribute): its probes' rows, its sequences' row,
+#: and the ``interface`` its probes are handed.
+INTERFACES = {"coSimulation": (PROBES, SEQUENCES, "CoSimulation"),
+              "modelExchange": (MODEL_EXCHANGE_PROBES, MODEL_EXCHANGE_SEQUENCES,
+                                "ModelExchange")}
 
 
 def check_names() -> list[str]:
     """The keys of every row, in table order (what ``--only`` takes)."""
-    return [*static.CHECKS, *PROBES, SEQUENCES]
+    return [*static.CHECKS, *PROBES, SEQUENCES, *MODEL_EXCHANGE_PROBES, MODEL_EXCHANGE_SEQUENCES]
 
 
 def _wanted(options, name):
@@ -154,9 +167,9 @@ def _contract_row(fmu, name, title, spec, options):
     return _probe_row(fmu, name, title, spec, options)[1]
 
 
-def _sequence_row(fmu, title, spec, options):
+def _sequence_row(fmu, name, title, spec, options):
     spec = {**spec, "count": options.sequences, "seed": options.seed}
-    outcome, row = _probe_row(fmu, SEQUENCES, title, spec, options)
+    outcome, row = _probe_row(fmu, name, title, spec, options)
     if outcome.verdict in ("crashed", "hung"):
         number = max((e["sequence"] for e in outcome.journal if "sequence" in e), default=0)
         calls, replayed = shrink(spec, crashed_sequence(outcome.journal), outcome,
@@ -187,7 +200,7 @@ def check_fmus(fmus, options: CheckOptions = CheckOptions(), progress=None) -> l
     Parameters
     ----------
     fmus : sequence of path
-        FMI 2.0 or 3.0 co-simulation FMUs.
+        FMI 2.0 or 3.0 FMUs (co-simulation, Model Exchange or both).
     options : CheckOptions
         How to probe them.
     progress : callable, optional
@@ -196,7 +209,8 @@ def check_fmus(fmus, options: CheckOptions = CheckOptions(), progress=None) -> l
     Returns
     -------
     list of Row
-        Per FMU: the static rows, the contract rows, the sequences' row, in table order.
+        Per FMU: the static rows, then per interface its probes' rows and its sequences' row,
+        in table order.
 
     Raises
     ------
@@ -226,19 +240,25 @@ def check_fmus(fmus, options: CheckOptions = CheckOptions(), progress=None) -> l
             for fmu, rows in zip(fmus, tables):
                 if fmu not in loadable:
                     continue
-                spec = _spec(fmu, loadable[fmu], options)
-                for name, (_, title) in PROBES.items():
-                    if _wanted(options, name):
-                        futures[pool.submit(_guarded, _contract_row, fmu, name, title, fmu,
-                                            name, title, spec, options)] = (rows, len(rows))
+                for attribute, (probes, sequences, interface) in INTERFACES.items():
+                    if getattr(loadable[fmu], attribute) is None:
+                        continue
+                    spec = {**_spec(fmu, loadable[fmu], options), "interface": interface}
+                    for name, (_, title) in probes.items():
+                        if _wanted(options, name):
+                            futures[pool.submit(_guarded, _contract_row, fmu, name, title, fmu,
+                                                name, title, spec, options)] = (rows, len(rows))
+                            rows.append(None)
+                    if options.sequences and _wanted(options, sequences):
+                        others = [str(f.resolve()) for f in loadable
+                                  if f != fmu and getattr(loadable[f], attribute) is not None]
+                        title = (f"{options.sequences} random call sequences (seed "
+                                 f"{options.seed})" + ("" if sequences == SEQUENCES else
+                                                       ", Model Exchange"))
+                        futures[pool.submit(_guarded, _sequence_row, fmu, sequences, title, fmu,
+                                            sequences, title, {**spec, "foreign_fmus": others},
+                                            options)] = (rows, len(rows))
                         rows.append(None)
-                if options.sequences and _wanted(options, SEQUENCES):
-                    others = [str(f.resolve()) for f in loadable if f != fmu]
-                    title = f"{options.sequences} random call sequences (seed {options.seed})"
-                    futures[pool.submit(_guarded, _sequence_row, fmu, SEQUENCES, title, fmu,
-                                        title, {**spec, "foreign_fmus": others}, options)] = (
-                        rows, len(rows))
-                    rows.append(None)
             for row in done:
                 progress and progress(row)
             for future in as_completed(futures):
@@ -263,7 +283,8 @@ def _probed(fmu) -> tuple:
         return None, Row(str(fmu), "fmi_version", "FMI 2.0 or 3.0", "fails",
                          f"fmiVersion {description.fmiVersion!r}: the probes drive FMI 2.0 "
                          "and 3.0")
-    if description.coSimulation is None:
-        return None, Row(str(fmu), "co_simulation", "a co-simulation interface", "fails",
-                         "the FMU has no co-simulation interface")
+    if description.coSimulation is None and description.modelExchange is None:
+        return None, Row(str(fmu), "interface", "a co-simulation or Model Exchange interface",
+                         "fails", "the FMU has neither a co-simulation nor a Model Exchange "
+                         "interface")
     return description, None

@@ -19,44 +19,22 @@ import fmpy
 import pytest
 
 from flexible_robot_cosim.orchestrator.checking.isolation import child_environment, probes_root
-from flexible_robot_cosim.orchestrator.packaging.fmu_build import ENTRY_SUFFIX, bundled_package
+from flexible_robot_cosim.orchestrator.packaging.fmu_build import bundled_package
+
+from .mutants import cosim_check, model_class, rewritten, with_entry_code, without_the_layer
 
 PROJECT_NAMES = ("flexible_robot_cosim", "fmus", "orchestrator")
-
-
-def cosim_check(fmus, clean_room, tmp_path, *options):
-    """``cosim check FMU... --json`` with the probes in the clean room; (exit code, rows, stdout)."""
-    report = tmp_path / "check.json"
-    done = subprocess.run([sys.executable, "-m", "flexible_robot_cosim.orchestrator", "check",
-                           *map(str, fmus), "--python", str(clean_room.python), "--json",
-                           str(report), *options], capture_output=True, text=True, timeout=900)
-    rows = json.loads(report.read_text())["rows"] if report.exists() else []
-    return done.returncode, {row["check"]: row for row in rows}, done.stdout + done.stderr
-
-
-def _rewritten(fmu: Path, destination: Path, change) -> Path:
-    """A copy of ``fmu`` whose members pass through ``change(name, data) -> data or None``
-    (None leaves the member out)."""
-    with zipfile.ZipFile(fmu) as source, zipfile.ZipFile(destination, "w") as target:
-        for item in source.infolist():
-            data = change(item.filename, source.read(item))
-            if data is not None:
-                target.writestr(item, data)
-    return destination
 
 
 def _with_do_step(fmu: Path, destination: Path, body: str) -> Path:
     """``fmu`` (FMI 2.0) whose model class's do_step is replaced, in its entry module, by one
     whose body is ``body`` (``original`` is the do_step it replaces)."""
-    entry = f"resources/{bundled_package(fmu)}{ENTRY_SUFFIX}.py"
-    model = fmpy.read_model_description(str(fmu)).coSimulation.modelIdentifier
-    mutant = (f"\nimport math, os, signal, time\n"
-              f"original = globals().setdefault('original', {model}.do_step)\n"
-              f"def _mutant_do_step(self, current_time, step_size):\n"
-              f"    {body}\n"
-              f"{model}.do_step = _mutant_do_step\n")
-    return _rewritten(fmu, destination,
-                      lambda name, data: data + mutant.encode() if name == entry else data)
+    model = model_class(fmu)
+    return with_entry_code(fmu, destination, f"import math, os, signal, time\n"
+                           f"original = globals().setdefault('original', {model}.do_step)\n"
+                           f"def _mutant_do_step(self, current_time, step_size):\n"
+                           f"    {body}\n"
+                           f"{model}.do_step = _mutant_do_step")
 
 
 def test_the_probes_run_where_nothing_of_the_project_is_importable(clean_room, tmp_path):
@@ -86,7 +64,7 @@ def test_a_conforming_fmu_passes_with_exit_0_and_every_row_in_the_table(built_fm
 def test_an_fmu_missing_a_bundled_module_fails_naming_the_rows(built_fmus, clean_room, tmp_path):
     fmu = built_fmus["FlexibleRobot"]
     module = f"resources/{bundled_package(fmu)}/flexible_robot/mode_shape.py"
-    broken = _rewritten(fmu, tmp_path / "FlexibleRobot.fmu",
+    broken = rewritten(fmu, tmp_path / "FlexibleRobot.fmu",
                         lambda name, data: None if name == module else data)
     code, rows, output = cosim_check([broken], clean_room, tmp_path, "--sequences", "5")
     assert code == 1, output
@@ -105,7 +83,7 @@ def test_an_output_declared_fixed_fails_the_static_checks(built_fmus, clean_room
         return data.replace(b'causality="output" variability="continuous"',
                             b'causality="output" variability="fixed"', 1)
 
-    broken = _rewritten(built_fmus["SquareTrajectory"], tmp_path / "SquareTrajectory.fmu",
+    broken = rewritten(built_fmus["SquareTrajectory"], tmp_path / "SquareTrajectory.fmu",
                         fix_an_output)
     code, rows, output = cosim_check([broken], clean_room, tmp_path, "--sequences", "0")
     assert code == 1, output
@@ -186,19 +164,6 @@ HOSTING = ["concurrent_instantiation", "resource_forms", "awkward_folder", "unlo
            "thread_churn"]
 
 
-def _without_the_layer(fmu: Path, destination: Path) -> Path:
-    """``fmu`` (FMI 2.0) as pythonfmu alone builds it: its binary pythonfmu's, no layer."""
-    identifier = fmpy.read_model_description(str(fmu)).coSimulation.modelIdentifier
-    with zipfile.ZipFile(fmu) as source:
-        original = source.read(f"binaries/linux64/{identifier}_pythonfmu.so")
-
-    def change(name, data):
-        if name == f"binaries/linux64/{identifier}.so":
-            return original
-        return None if name.startswith("binaries/linux64/") else data
-    return _rewritten(fmu, destination, change)
-
-
 def test_the_rows_of_what_real_hosts_do_hold_on_ours_and_show_pythonfmus_binary_alone(
         built_fmus, clean_room, tmp_path):
     """Every resource form, a folder with a space and non-ASCII letters: pythonfmu's own
@@ -208,7 +173,7 @@ def test_the_rows_of_what_real_hosts_do_hold_on_ours_and_show_pythonfmus_binary_
                                   *(f"--only={name}" for name in HOSTING))
     assert code == 0 and all(rows[name]["verdict"] == "holds" for name in HOSTING), out
     (tmp_path / "bare").mkdir()
-    bare = _without_the_layer(built_fmus["FlexibleRobot"], tmp_path / "bare" / "FlexibleRobot.fmu")
+    bare = without_the_layer(built_fmus["FlexibleRobot"], tmp_path / "bare" / "FlexibleRobot.fmu")
     code, rows, out = cosim_check([bare], clean_room, tmp_path / "bare",
                                   "--only=resource_forms", "--only=awkward_folder")
     assert code == 1, out

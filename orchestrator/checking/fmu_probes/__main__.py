@@ -12,7 +12,7 @@ import os
 import sys
 import traceback
 
-from . import contract, hosting, instance
+from . import contract, hosting, instance, model_exchange
 from . import PARENT_VARIABLE
 from .driving import NotApplicable
 
@@ -22,6 +22,8 @@ def _probe(name):
         return contract.PROBES[name][0]
     if name in hosting.PROBES:
         return hosting.PROBES[name][0]
+    if name in model_exchange.PROBES:
+        return model_exchange.PROBES[name][0]
     from . import sequences  # hypothesis is needed by these only
     return sequences.PROBES[name][0]
 

@@ -19,6 +19,7 @@ from . import journal
 from .driving import experiment
 from .instance import (INTEGER_TYPES, REAL_TYPES, STATUS_DISCARD, STATUS_FATAL, STATUS_NAMES,
                        Instance, handled)
+from .solver import Model
 
 #: The types of the getters and setters, and their FMI 2.0 names.
 TYPES = {"Real": REAL_TYPES, "Integer": INTEGER_TYPES, "Boolean": ("Boolean",)}
@@ -30,6 +31,8 @@ def describe(call: dict) -> str:
     if f == "doStep":
         t = f"now + {call['jump']!r}" if "jump" in call else repr(call["t"])
         return f"doStep(t = {t}, h = {call['h']!r})"
+    if f == "setTime" and "jump" in call:
+        return f"setTime(now + {call['jump']!r})"
     if f.startswith(("get", "set")) and "refs" in call:
         times = f" × {call['repeat']}" if "repeat" in call else ""
         values = "" if "values" not in call else f", {call['values']!r}{times}"
@@ -49,6 +52,8 @@ class Executor:
         A serialized state of this FMU made by another instance (after initialisation).
     foreign_states : list of bytes
         Serialized states of other FMUs.
+    interface : str
+        ``"CoSimulation"`` or ``"ModelExchange"``.
 
     Attributes
     ----------
@@ -56,8 +61,9 @@ class Executor:
         Every call made, with its status and how many messages it logged.
     """
 
-    def __init__(self, fmu, fresh_state=None, foreign_states=()):
-        self.instance = Instance(fmu, "sequence")
+    def __init__(self, fmu, fresh_state=None, foreign_states=(), interface="CoSimulation"):
+        self.instance = Instance(fmu, "sequence", interface=interface)
+        self.model = Model(self.instance) if interface == "ModelExchange" else None
         self.start_time, self.step = experiment(self.instance.description)
         self.now = self.start_time
         self.states, self.made = [], []
@@ -114,9 +120,32 @@ class Executor:
                 slave.freeFMUstate(self.states.pop(index))
         elif f == "deSerializeFMUstate":
             self.states.append(slave.deSerializeFMUstate(self._bytes(call["bytes"])))
+        elif f in MODEL_EXCHANGE_CALLS:
+            self._make_model_exchange(call)
         else:
             raise ValueError(f"unknown call {f}")
         return None
+
+    def _make_model_exchange(self, call: dict):
+        model, f = self.model, call["f"]
+        if f == "setTime":
+            t = self.now + call["jump"] if "jump" in call else call["t"]
+            model.set_time(t)
+            self.now = t
+        elif f == "setContinuousStates":
+            model.set_states(call["values"], call.get("count"))
+        elif f in ("getContinuousStates", "getDerivatives", "getEventIndicators"):
+            {"getContinuousStates": model.states, "getDerivatives": model.derivatives,
+             "getEventIndicators": model.indicators}[f](call.get("count"))
+        elif f == "getNominalsOfContinuousStates":
+            model.nominals()
+        elif f == "updateDiscreteStates":
+            model.update_discrete_states()
+        elif f == "completedIntegratorStep":
+            model.completed_step()
+        else:  # enterEventMode, enterContinuousTimeMode
+            getattr(model, {"enterEventMode": "enter_event_mode",
+                            "enterContinuousTimeMode": "enter_continuous_time_mode"}[f])()
 
     def make(self, call: dict) -> int:
         """Make ``call``; return its status.  Raises ``AssertionError`` when the FMU refused
@@ -155,5 +184,10 @@ def value_references(description):
     return by_type, [largest + 1, largest + 1000, 2 ** 32 - 1]
 
 
+#: The calls of Model Exchange (FMI 2.0's fmi2NewDiscreteStates is updateDiscreteStates).
+MODEL_EXCHANGE_CALLS = ("setTime", "setContinuousStates", "getContinuousStates",
+                        "getDerivatives", "getEventIndicators", "getNominalsOfContinuousStates",
+                        "enterEventMode", "updateDiscreteStates", "enterContinuousTimeMode",
+                        "completedIntegratorStep")
 
 HOSTILE_FLOATS = (math.nan, math.inf, -math.inf, 1e308, -1e308, 0.0, -0.0, 5e-324, 1e-300)

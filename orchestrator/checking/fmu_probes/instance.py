@@ -1,6 +1,7 @@
 """One FMU instance driven through fmpy's ctypes bindings, as an importer drives it.
 
-:class:`Instance` wraps ``fmpy.fmi2.FMU2Slave`` or ``fmpy.fmi3.FMU3Slave``: it instantiates
+:class:`Instance` wraps ``fmpy.fmi2.FMU2Slave`` or ``fmpy.fmi3.FMU3Slave`` (for Model Exchange
+``FMU2Model`` or ``FMU3Model``): it instantiates
 with logging on (pythonfmu drops every message otherwise), keeps the FMU's log messages,
 resolves variable names to value references, reads and writes variables of any of the
 types the checks use, and writes the name of every FMI call to the probe's journal before
@@ -18,9 +19,10 @@ import shutil
 
 import fmpy
 from fmpy.fmi1 import FMICallException
-from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
-                       fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, calloc, free)
-from fmpy.fmi3 import FMU3Slave
+from fmpy.fmi2 import (FMU2Model, FMU2Slave, fmi2CallbackAllocateMemoryTYPE,
+                       fmi2CallbackFreeMemoryTYPE, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE,
+                       calloc, free)
+from fmpy.fmi3 import FMU3Model, FMU3Slave
 from fmpy.logging import addLoggerProxy
 
 from . import journal
@@ -41,8 +43,9 @@ def handled(variable) -> bool:
 
 
 class Fmi3AsFmi2:
-    """An ``FMU3Slave`` under FMI 2.0 names: setReal is fmi3SetFloat64, setupExperiment keeps
-    the start time for fmi3EnterInitializationMode, doStep raises on Discard as fmpy does."""
+    """An ``FMU3Slave`` (or ``FMU3Model``) under FMI 2.0 names: setReal is fmi3SetFloat64,
+    setupExperiment keeps the start time for fmi3EnterInitializationMode, doStep raises on
+    Discard as fmpy does."""
 
     _ALIASES = {"setReal": "setFloat64", "getReal": "getFloat64", "setInteger": "setInt32",
                 "getInteger": "getInt32", "getFMUstate": "getFMUState",
@@ -73,16 +76,18 @@ class Fmi3AsFmi2:
 
 #: The C function each FMI 3.0 call of :class:`Fmi3AsFmi2` makes, where its name is not the
 #: FMI 2.0 one (setupExperiment makes none).
-_FMI3_FUNCTIONS = {"instantiate": "InstantiateCoSimulation", "setReal": "SetFloat64", "getReal": "GetFloat64", "setInteger": "SetInt32",
+_FMI3_FUNCTIONS = {"setReal": "SetFloat64", "getReal": "GetFloat64", "setInteger": "SetInt32",
                    "getInteger": "GetInt32", "getFMUstate": "GetFMUState",
                    "setFMUstate": "SetFMUState", "freeFMUstate": "FreeFMUState",
                    "serializeFMUstate": "SerializeFMUState",
                    "deSerializeFMUstate": "DeserializeFMUState"}
 
 
-def function_name(fmi_version: int, method: str) -> str:
+def function_name(fmi_version: int, method: str, interface: str = "CoSimulation") -> str:
     """The FMI C function an fmpy method calls: ``doStep`` is ``fmi2DoStep`` or ``fmi3DoStep``."""
     if fmi_version == 3:
+        if method == "instantiate":
+            return "fmi3Instantiate" + interface
         return "fmi3" + _FMI3_FUNCTIONS.get(method, method[0].upper() + method[1:])
     return "fmi2" + method[0].upper() + method[1:]
 
@@ -182,18 +187,30 @@ def _hand_resource(slave, function: str, position: int, resource) -> None:
     setattr(slave, function, instantiate)
 
 
+#: The interfaces an :class:`Instance` instantiates: fmpy's classes by FMI version.
+INTERFACES = {"CoSimulation": {2: FMU2Slave, 3: FMU3Slave},
+              "ModelExchange": {2: FMU2Model, 3: FMU3Model}}
+
+
+def interface_of(description, interface: str):
+    """The model description's element of ``interface`` (``coSimulation``, ``modelExchange``)."""
+    return getattr(description, interface[0].lower() + interface[1:])
+
+
 class Instance:
     """One instantiated FMU with name-based access and its captured log.
 
     ``folder`` is where the FMU was extracted (default: this process's one extraction);
-    ``resource``, the resource location handed to the instantiation (default: fmpy's).
+    ``resource``, the resource location handed to the instantiation (default: fmpy's);
+    ``interface``, ``"CoSimulation"`` or ``"ModelExchange"``.
 
     ``log`` holds ``(status, category, message)`` of every message the FMU sent.
     """
 
     def __init__(self, fmu: Path, instance_name: str, folder: Path | None = None,
-                 resource=RESOURCE_AS_FMPY):
+                 resource=RESOURCE_AS_FMPY, interface: str = "CoSimulation"):
         self.description, extracted = description_and_folder(fmu)
+        self.interface = interface
         folder = str(folder or extracted)
         self.variables = {v.name: v for v in self.description.modelVariables}
         self.log: list[tuple[int, str, str]] = []
@@ -204,19 +221,21 @@ class Instance:
             self.log.append((status, (category or b"").decode("utf-8", "replace"),
                              (message or b"").decode("utf-8", "replace")))
 
-        identifier = self.description.coSimulation.modelIdentifier
-        journal.write({"call": function_name(self.fmi_version, "instantiate")})
+        identifier = interface_of(self.description, interface).modelIdentifier
+        instantiate = function_name(self.fmi_version, "instantiate", interface)
+        journal.write({"call": instantiate})
+        made = INTERFACES[interface][self.fmi_version]
         if self.fmi_version == 3:
-            slave = FMU3Slave(guid=self.description.instantiationToken, unzipDirectory=folder,
-                              modelIdentifier=identifier, instanceName=instance_name)
-            _hand_resource(slave, "fmi3InstantiateCoSimulation", 2, resource)
+            slave = made(guid=self.description.instantiationToken, unzipDirectory=folder,
+                         modelIdentifier=identifier, instanceName=instance_name)
+            _hand_resource(slave, instantiate, 2, resource)
             slave.instantiate(loggingOn=True,
                               logMessage=lambda environment, *entry: keep(*entry))
             self.slave = _Journaled(Fmi3AsFmi2(slave), 3)
             return
-        slave = FMU2Slave(guid=self.description.guid, unzipDirectory=folder,
-                          modelIdentifier=identifier, instanceName=instance_name)
-        _hand_resource(slave, "fmi2Instantiate", 3, resource)
+        slave = made(guid=self.description.guid, unzipDirectory=folder,
+                     modelIdentifier=identifier, instanceName=instance_name)
+        _hand_resource(slave, instantiate, 3, resource)
         self._callbacks = fmi2CallbackFunctions()  # owns the C callbacks while the instance lives
         key = len(_fmi2_logs) + 1
         _fmi2_logs[key] = keep

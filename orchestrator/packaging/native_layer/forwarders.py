@@ -9,7 +9,9 @@ says so through the instance's logger (``MISSING``).  The instantiation function
 (``INSTANTIATE``) bring Python up under the process-wide lock, hand pythonfmu the resource
 folder in the form it reads, and report a failure through the importer's logger instead of
 crashing.  ``GetVersion`` and ``GetTypesPlatform`` return
-the header's constants: an importer may call them before anything is loaded.
+the header's constants: an importer may call them before anything is loaded.  The FMI 3.0
+functions of :data:`MODEL_EXCHANGE_RULES` check a Model Exchange instance's state, array
+sizes and time first (:file:`model_exchange.h`).
 """
 
 from __future__ import annotations
@@ -68,6 +70,64 @@ def functions(fmi_version: int) -> list[Function]:
 RESOURCE_PARAMETERS = ("fmuResourceLocation", "resourcePath")
 
 
+@dataclass(frozen=True)
+class ModeRule:
+    """What the layer checks of one FMI 3.0 function on a Model Exchange instance
+    (:file:`model_exchange.h`): the states it is allowed in, the state it leads to, the size
+    argument it checks (``(size, array, COUNT_STATES | COUNT_INDICATORS)``), the time argument."""
+
+    allowed: str
+    becomes: str = "MODE_UNCHANGED"  # the state stays
+    size: tuple[str, str, str] | None = None
+    time: str | None = None
+
+
+_EVALUATED = "MODE_INITIALIZATION | MODE_EVENT | MODE_CONTINUOUS_TIME | MODE_TERMINATED"
+
+#: The FMI 3.0 Model Exchange state machine (FMI 3.0, section 3.2), as the layer keeps it.
+MODEL_EXCHANGE_RULES = {
+    "fmi3EnterInitializationMode": ModeRule("MODE_INSTANTIATED", "MODE_INITIALIZATION"),
+    "fmi3ExitInitializationMode": ModeRule("MODE_INITIALIZATION", "MODE_EVENT"),
+    "fmi3EnterEventMode": ModeRule("MODE_CONTINUOUS_TIME", "MODE_EVENT"),
+    "fmi3UpdateDiscreteStates": ModeRule("MODE_EVENT"),
+    "fmi3EnterContinuousTimeMode": ModeRule("MODE_EVENT", "MODE_CONTINUOUS_TIME"),
+    "fmi3CompletedIntegratorStep": ModeRule("MODE_CONTINUOUS_TIME"),
+    "fmi3Terminate": ModeRule("MODE_EVENT | MODE_CONTINUOUS_TIME", "MODE_TERMINATED"),
+    "fmi3Reset": ModeRule("MODE_ANY", "MODE_INSTANTIATED"),
+    "fmi3SetTime": ModeRule("MODE_EVENT | MODE_CONTINUOUS_TIME", time="time"),
+    "fmi3SetContinuousStates": ModeRule(
+        "MODE_CONTINUOUS_TIME", size=("nContinuousStates", "continuousStates", "COUNT_STATES")),
+    "fmi3GetContinuousStateDerivatives": ModeRule(
+        _EVALUATED, size=("nContinuousStates", "derivatives", "COUNT_STATES")),
+    "fmi3GetEventIndicators": ModeRule(
+        _EVALUATED, size=("nEventIndicators", "eventIndicators", "COUNT_INDICATORS")),
+    "fmi3GetContinuousStates": ModeRule(
+        _EVALUATED, size=("nContinuousStates", "continuousStates", "COUNT_STATES")),
+    "fmi3GetNominalsOfContinuousStates": ModeRule(
+        _EVALUATED, size=("nContinuousStates", "nominals", "COUNT_STATES")),
+}
+
+
+def _checked_call(function: Function, call: str) -> str:
+    """The statements that return ``call`` (an expression ending in ``;``), with the checks of :data:`MODEL_EXCHANGE_RULES`."""
+    rule = MODEL_EXCHANGE_RULES.get(function.name)
+    if rule is None:
+        return f"    return {call}"
+    handle, name = function.names[0], f'"{function.name}"'
+    checks = [f"mode_allows({handle}, {rule.allowed}, {name})"]
+    if rule.size:
+        size, array, what = rule.size
+        checks.append(f"size_matches({handle}, {what}, {size}, {array}, {name})")
+    if rule.time:
+        checks.append(f"time_finite({handle}, {rule.time}, {name})")
+    refused = f"    if (!({' && '.join(checks)})) return fmi3Error;\n"
+    if rule.becomes == "MODE_UNCHANGED":
+        return f"{refused}    return {call}"
+    return (f"{refused}    fmi3Status status = {call}\n"
+            f"    if (status <= fmi3Warning) mode_becomes({handle}, {rule.becomes});\n"
+            f"    return status;")
+
+
 def _definition(function: Function, fmi_version: int) -> str:
     prefix = f"fmi{fmi_version}"
     signature = (f"FMI{fmi_version}_Export {function.returns} {function.name}"
@@ -86,9 +146,10 @@ def _definition(function: Function, fmi_version: int) -> str:
     call = f"real_{function.name}({', '.join(function.names)});"
     if function.name == f"{prefix}FreeInstance":
         call += f"\n    FREED({handle});"
+    body = f"    {call}" if function.returns == "void" else _checked_call(function, call)
     return (f"{signature}\n{{\n    ENTER();\n    if (real_{function.name} == NULL) {{\n"
             f"        MISSING({handle}, \"{function.name}\");\n        return{failed};\n    }}\n"
-            f"    {'' if function.returns == 'void' else 'return '}{call}\n}}")
+            f"{body}\n}}")
 
 
 def forwarders_source(fmi_version: int) -> str:
@@ -100,5 +161,6 @@ def forwarders_source(fmi_version: int) -> str:
     resolve += [f"    real_{f.name} = ({f.name}TYPE *)dlsym(library, \"{f.name}\");" for f in every]
     resolve.append("}")
     definitions = [_definition(f, fmi_version) for f in every]
+    machine = ['#include "model_exchange.h"', ""] if fmi_version == 3 else []
     return "\n".join([f"/* Generated by {__name__}: do not edit. */", *pointers, "",
-                      *resolve, "", *(d + "\n" for d in definitions)])
+                      *resolve, "", *machine, *(d + "\n" for d in definitions)])

@@ -32,6 +32,8 @@
  *     thread ends (rendezvous.c).
  *   - A function pythonfmu's binary lacks (pythonfmu 0.7's Model Exchange functions) returns
  *     an error and says so through the instance's logger.
+ *   - FMI 3.0 Model Exchange instances: the state machine, the array sizes and the time are
+ *     checked before pythonfmu3 sees a call (model_exchange.h).
  *
  * Whatever fails is logged through the importer's callback, naming the FMU and what it could
  * not find, and the instantiation returns NULL.
@@ -500,6 +502,9 @@ struct instance {
 #else
     fmi3LogMessageCallback logger;
     fmi3InstanceEnvironment environment;
+    int model_exchange;         /* a Model Exchange instance: its state is kept */
+    int mode;                   /* its state (model_exchange.h) */
+    size_t states, indicators;  /* its model's numbers of states and event indicators */
 #endif
     struct instance *next;
 };
@@ -562,12 +567,18 @@ static void missing(void *handle, const char *name)
     remember(entry); \
 } while (0)
 #define HANDED(folder, handed) snprintf(handed, sizeof handed, "file://%s", folder)
+#define MADE(function, made) ((void)0)
 #else
 #define REPORT(message) do { \
     if (logMessage != NULL) logMessage(instanceEnvironment, fmi3Error, "logError", message); \
 } while (0)
-#define REMEMBER(made) remember((struct instance){made, logMessage, instanceEnvironment, NULL})
+#define REMEMBER(made) remember((struct instance){.handle = made, .logger = logMessage, \
+                                                .environment = instanceEnvironment})
 #define HANDED(folder, handed) snprintf(handed, sizeof handed, "%s", folder)
+/* A Model Exchange instance's state is kept (model_exchange.h). */
+#define MADE(function, made) do { \
+    if (strcmp(#function, "fmi3InstantiateModelExchange") == 0) track_model_exchange(made); \
+} while (0)
 #endif
 
 /* The body of an instantiation function: given is its resource argument, call its call of
@@ -589,6 +600,7 @@ static void missing(void *handle, const char *name)
         made = call; \
         if (made != NULL && !guard_owns_python && drop_guard != NULL) drop_guard(); \
         if (made != NULL) REMEMBER(made); \
+        if (made != NULL) MADE(function, made); \
     } else { \
         REPORT(failure); \
     } \

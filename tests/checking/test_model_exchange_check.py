@@ -1,0 +1,57 @@
+"""``cosim check`` on Model Exchange: the rows hold on the Model Exchange plant as built
+(``tests/flexible_robot/test_model_exchange.py``), and each row fails on a mutant of it that
+breaks what the row checks.  The probes run in the clean room, on the FMU's bundled code."""
+
+from __future__ import annotations
+
+import pytest
+
+from .mutants import cosim_check, model_class, with_entry_code, without_the_layer
+
+
+def _patched(method: str, body: str) -> str:
+    """Entry-module code replacing the model class's ``method(self, *arguments)`` by one
+    whose body is ``body`` (``original`` is the method replaced)."""
+    return (f"original = globals().setdefault('original', MODEL.{method})\n"
+            f"def _mutant(self, *arguments):\n    {body}\n"
+            f"MODEL.{method} = _mutant")
+
+
+#: Per row, a mutant that breaks what it checks.
+MUTANTS = {
+    "me_life_cycle": _patched("get_continuous_state_derivatives",
+                              "return [float('nan')] * len(original(self))"),
+    "me_continuous_states": _patched("set_continuous_states", "return None"),
+    # The derivatives of the evaluation before, as a solver's stale cache would give them.
+    "me_derivatives": _patched("get_continuous_state_derivatives",
+                               "now = original(self)\n"
+                               "    before = getattr(self, '_lagged', now)\n"
+                               "    self._lagged = now\n"
+                               "    return before"),
+    # An event that nothing caused moves a state.
+    "me_events": _patched("update_discrete_states",
+                          "self.dq1 = self.dq1 + 1e-9\n    return original(self)"),
+}
+
+
+@pytest.mark.parametrize("row", list(MUTANTS))
+def test_a_mutant_fails_the_row_of_what_it_breaks(built_fmus3, clean_room, tmp_path, row):
+    fmu = built_fmus3["FlexibleRobotME"]
+    code = MUTANTS[row].replace("MODEL", model_class(fmu))
+    mutant = with_entry_code(fmu, tmp_path / fmu.name, code)
+    exit_code, rows, output = cosim_check([mutant], clean_room, tmp_path, "--only", row,
+                                          "--sequences", "0")
+    assert exit_code == 1, output
+    assert rows[row]["verdict"] == "fails", rows[row]
+
+
+def test_pythonfmu3s_binary_alone_fails_the_state_machine_and_our_layer_keeps_it(
+        built_fmus3, clean_room, tmp_path):
+    """pythonfmu3's binary takes every Model Exchange call in every state and trusts the
+    importer's sizes; our layer refuses what FMI 3.0's state machine does not allow."""
+    bare = without_the_layer(built_fmus3["FlexibleRobotME"], tmp_path / "FlexibleRobotME.fmu")
+    exit_code, rows, output = cosim_check([bare], clean_room, tmp_path, "--only", "me_misuse",
+                                          "--sequences", "0")
+    assert exit_code == 1, output
+    row = rows["me_misuse"]
+    assert row["verdict"] == "fails" and "accepted" in row["detail"], row
