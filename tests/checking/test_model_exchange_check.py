@@ -22,16 +22,25 @@ MUTANTS = {
     "me_life_cycle": _patched("get_continuous_state_derivatives",
                               "return [float('nan')] * len(original(self))"),
     "me_continuous_states": _patched("set_continuous_states", "return None"),
-    # The derivatives of the evaluation before, as a solver's stale cache would give them.
-    "me_derivatives": _patched("get_continuous_state_derivatives",
-                               "now = original(self)\n"
-                               "    before = getattr(self, '_lagged', now)\n"
-                               "    self._lagged = now\n"
-                               "    return before"),
+    # A model that advances a hidden state whenever the time changes (setTime taken for a
+    # step): at one time its derivatives are a function of the states, but a solver's
+    # stages move it, so the solution depends on the number of evaluations.
+    "me_derivatives": (_patched("set_time", "self._moved = getattr(self, '_moved', 0) + "
+                                            "(arguments[0] != self.time)\n"
+                                            "    return original(self, *arguments)")
+                       .replace("original", "original_set_time") + "\n"
+                       + _patched("state_derivatives",
+                                  "d = original(self)\n"
+                                  "    return [*d[:-1], d[-1] + 1e-3 * getattr(self, '_moved', 0)]")),
     # An event that nothing caused moves a state.
     "me_events": _patched("update_discrete_states",
                           "self.dq1 = self.dq1 + 1e-9\n    return original(self)"),
 }
+
+
+#: What each row's detail says of its mutant.
+EXPECTED = {"me_life_cycle": "non-finite", "me_continuous_states": "read back",
+            "me_derivatives": "RK4's is 4", "me_events": "an event nothing caused changed"}
 
 
 @pytest.mark.parametrize("row", list(MUTANTS))
@@ -43,6 +52,7 @@ def test_a_mutant_fails_the_row_of_what_it_breaks(built_fmus3, clean_room, tmp_p
                                           "--sequences", "0")
     assert exit_code == 1, output
     assert rows[row]["verdict"] == "fails", rows[row]
+    assert EXPECTED[row] in rows[row]["detail"], rows[row]
 
 
 def test_pythonfmu3s_binary_alone_fails_the_state_machine_and_our_layer_keeps_it(

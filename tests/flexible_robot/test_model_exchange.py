@@ -9,6 +9,9 @@ import numpy as np
 import pytest
 from fmpy.validation import validate_fmu
 
+from flexible_robot_cosim.orchestrator.checking.runner import (
+    MODEL_EXCHANGE_PROBES, MODEL_EXCHANGE_SEQUENCES, CheckOptions, check_fmus)
+
 
 START = {"q1": 0.05, "dtheta2": 0.2}
 QUIET = {"sigma_w": 0.0, "sigma_theta": 0.0, "sigma_omega": 0.0, "max_step": 1e-4,
@@ -64,3 +67,16 @@ def test_the_free_model_exchange_plant_conserves_energy(model_exchange):
     energy = _model_exchange(model_exchange, {})["energy"]
     assert energy[0] > 1e-4
     assert np.abs(energy - energy[0]).max() / energy[0] < 1e-6
+
+
+def test_every_model_exchange_row_of_cosim_check_holds(model_exchange, clean_room):
+    """``cosim check``'s Model Exchange rows on the plant as built, its probes in the clean
+    room (tests/checking/test_model_exchange_check.py: a mutant fails each)."""
+    checks = (*MODEL_EXCHANGE_PROBES, MODEL_EXCHANGE_SEQUENCES)
+    rows = check_fmus([model_exchange], CheckOptions(python=str(clean_room.python),
+                                                     checks=checks, sequences=15, seed=20261220))
+    assert [row.check for row in rows] == list(checks)
+    for row in rows:
+        assert row.verdict == "holds", f"{row.check}: {row.verdict}: {row.detail}\n{row.output}"
+    derivatives = {row.check: row for row in rows}["me_derivatives"]
+    assert "RK4 converges at order" in derivatives.detail, derivatives.detail
