@@ -14,6 +14,10 @@ ecospy: the SSP against our master (Jacobi), 2 scenarios    3 s            42 s
 libcosim: the SSP against our master (Jacobi), 2 scenarios  3 s            42 s
 FMI 3.0 package bit-identical to FMI 2.0, 2 scenarios       3 s            42 s
 the filter covariance stays symmetric positive definite     10,000 steps   100,000 steps
+``cosim run all`` (six scenarios): each completes, FLS       3 s            42 s
+tracks better than the baseline, the claims' summary
+one scenario rounded otherwise: metrics by rounding only    3 s            42 s
+(and, in full, the README table's digits unchanged)
 =========================================================  =============  ==============
 
     python benchmarks/long_forms.py [--workers 2] [--json]

@@ -363,9 +363,10 @@ def make_parser() -> argparse.ArgumentParser:
 
     checking = commands.add_parser(
         "check", formatter_class=formatter,
-        help="the conformance suite on any FMI 2.0 or 3.0 co-simulation FMU: static checks, "
-             "the FMI contract under misuse and random call sequences, each probe in a "
-             "process of its own; a Markdown table (exit 0: every row holds, 1: not)")
+        help="the conformance suite on any FMI 2.0 or 3.0 FMU, co-simulation or Model "
+             "Exchange: static checks, the FMI contract under misuse and random call "
+             "sequences, each probe in a process of its own; a Markdown table (exit 0: every "
+             "row holds, 1: not)")
     checking.add_argument("fmus", nargs="+", type=Path, metavar="FMU", help="the FMUs to check")
     checking.add_argument("--json", type=Path, default=None, metavar="FILE",
                           help="also write the rows as JSON to FILE (default: none)")

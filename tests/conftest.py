@@ -13,6 +13,7 @@ from flexible_robot_cosim.orchestrator.ssp_io.package import pack_ssp
 
 from .clean_room_venv import clean_room_in, make_clean_room
 from .hosts.c_host import compile_host
+from .long_forms import SCENARIO_STOP_TIME
 from .other_rounding import ROUND_OTHERWISE, rounding_otherwise
 from .shared_artefacts import ARTEFACT_FIXTURES, artefact, made_once
 
@@ -86,12 +87,13 @@ def c_hosts(tmp_path_factory):
 
 @artefact
 def full_runs(ssp_package, tmp_path_factory):
-    """The folder ``cosim run all`` writes for the six scenarios in full (42 s each, on two
-    workers), made once per run: FOLDER/<scenario>/results.csv, metrics.json, FOLDER/summary.md."""
+    """The folder ``cosim run all`` writes for the six scenarios (``SCENARIO_STOP_TIME`` each:
+    3 s, 42 s in the long form; on two workers), made once per run:
+    FOLDER/<scenario>/results.csv, metrics.json, FOLDER/summary.md."""
     def run_all(folder):
         from flexible_robot_cosim.orchestrator.cli import main
         assert main(["run", "all", "--ssp", str(ssp_package), "--out", str(folder),
-                     "--force"]) == 0
+                     "--stop-time", str(SCENARIO_STOP_TIME), "--force"]) == 0
     return made_once(tmp_path_factory, "full_runs", run_all)
 
 

@@ -25,3 +25,8 @@ long_form = pytest.mark.long_form
 def short_or_long(short, long):
     """``long`` in a long-form run (:data:`LONG_FORMS` is 1), else ``short``."""
     return long if os.environ.get(LONG_FORMS) == "1" else short
+
+
+#: A scenario's length in the suite's runs of whole scenarios: 3 s, in full (42 s) in the
+#: long form.
+SCENARIO_STOP_TIME = short_or_long(3.0, 42.0)

@@ -28,6 +28,7 @@ import pytest
 
 from flexible_robot_cosim.orchestrator.master.scenario import run_scenario
 
+from .long_forms import SCENARIO_STOP_TIME, long_form
 from .other_rounding import ROUND_OTHERWISE, rounding_otherwise
 from .shared_artefacts import SHARED, shared_root
 
@@ -73,17 +74,21 @@ def test_the_numerical_tests_pass_at_numpys_baseline_with_elementary_functions_r
 TABLE = {"rms_tracking_error": 3, "max_tracking_error": 3, "rms_deflection": 3}
 
 
+@long_form
 @pytest.mark.slow
 def test_a_scenario_rounded_otherwise_keeps_the_readmes_numbers(ssp_package, full_runs, tmp_path):
-    """fls-lqg-flaekf (every FMU at work), 42 s: its results.csv moves, its metrics by
-    rounding only (42,000 steps of rounding, N·ε = 9e-12 relative: 1e-9 allowed), the
-    table's digits not at all.  Here: the run's ``cosim run all`` (``full_runs``)."""
+    """fls-lqg-flaekf (every FMU at work): its results.csv moves, its metrics by rounding
+    only (42,000 steps of rounding in full, N·ε = 9e-12 relative: 1e-9 allowed), in full
+    (the long form) the README table's digits not at all.  Here: the run's ``cosim run all``
+    (``full_runs``), 3 s in the suite."""
     here = json.loads((full_runs / "fls-lqg-flaekf" / "metrics.json").read_text())
     with rounding_otherwise():
-        there = run_scenario(ssp_package, "fls-lqg-flaekf", tmp_path / "there", progress=False)
+        there = run_scenario(ssp_package, "fls-lqg-flaekf", tmp_path / "there",
+                             stop_time=SCENARIO_STOP_TIME, progress=False)
     assert (full_runs / "fls-lqg-flaekf" / "results.csv").read_bytes() \
         != (tmp_path / "there" / "fls-lqg-flaekf" / "results.csv").read_bytes()
     for name, digits in TABLE.items():
         mine, theirs = here[name], there.metrics[name]
         assert abs(theirs - mine) <= 1e-9 * abs(mine), (name, mine, theirs)
-        assert round(theirs, digits) == round(mine, digits), (name, mine, theirs)
+        if SCENARIO_STOP_TIME == 42.0:  # the README's table is of the full runs
+            assert round(theirs, digits) == round(mine, digits), (name, mine, theirs)

@@ -122,7 +122,8 @@ def run_probe(probe: str, spec: dict, python=None, hang_timeout: float = HANG_TI
     Parameters
     ----------
     probe : str
-        A key of ``PROBES`` of ``fmu_probes.contract``, ``.hosting`` or ``.sequences``.
+        A key of ``PROBES`` of ``fmu_probes.contract``, ``.hosting``, ``.model_exchange`` or
+        ``.sequences``.
     spec : dict
         JSON data: ``fmu`` and what the probe takes (see :class:`.fmu_probes.driving.Drive`).
     python : path, optional

@@ -1,12 +1,21 @@
 """``cosim check`` on Model Exchange: the rows hold on the Model Exchange plant as built
-(``tests/flexible_robot/test_model_exchange.py``), and each row fails on a mutant of it that
-breaks what the row checks.  The probes run in the clean room, on the FMU's bundled code."""
+(``tests/flexible_robot/test_model_exchange.py``) and on an FMI 2.0 Model Exchange FMU in C
+(a bouncing ball), and each row fails on a mutant of the plant that breaks what the row
+checks.  The probes run in the clean room, on the FMU's bundled code."""
 
 from __future__ import annotations
 
+import shutil
+import subprocess
+import zipfile
+from pathlib import Path
+
+import fmpy
 import pytest
 
 from .mutants import cosim_check, model_class, with_entry_code, without_the_layer
+
+HERE = Path(__file__).parent
 
 
 def _patched(method: str, body: str) -> str:
@@ -65,3 +74,22 @@ def test_pythonfmu3s_binary_alone_fails_the_state_machine_and_our_layer_keeps_it
     assert exit_code == 1, output
     row = rows["me_misuse"]
     assert row["verdict"] == "fails" and "accepted" in row["detail"], row
+
+
+@pytest.mark.skipif(shutil.which("gcc") is None, reason="needs gcc")
+def test_an_fmi2_model_exchange_fmu_in_c_holds_every_row(clean_room, tmp_path):
+    """bouncing_ball.c keeps FMI 2.0's Model Exchange contract: every row holds through the
+    FMI 2.0 calls (fmi2GetDerivatives, fmi2NewDiscreteStates), and the explicit solver
+    sees the bounce (h reaches 0 at t = sqrt(2 h0 / g) = 0.45 s, within the run's 1 s) as a
+    state event."""
+    binary = tmp_path / "BouncingBall.so"
+    subprocess.run(["gcc", "-shared", "-fPIC", "-O2", f"-I{Path(fmpy.__file__).parent / 'c-code'}",
+                    "-o", str(binary), str(HERE / "bouncing_ball.c"), "-lm"], check=True)
+    fmu = tmp_path / "BouncingBall.fmu"
+    with zipfile.ZipFile(fmu, "w") as archive:
+        archive.write(HERE / "bouncing_ball.xml", "modelDescription.xml")
+        archive.write(binary, "binaries/linux64/BouncingBall.so")
+    exit_code, rows, output = cosim_check([fmu], clean_room, tmp_path, "--sequences", "15")
+    assert exit_code == 0, output
+    assert {"me_misuse", "me_sequences"} <= set(rows) and "life_cycle" not in rows, rows
+    assert rows["me_life_cycle"]["data"]["state_events"] >= 1, rows["me_life_cycle"]

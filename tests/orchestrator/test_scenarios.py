@@ -13,6 +13,8 @@ from flexible_robot_cosim.orchestrator.reporting.plots import FIGURE_8_LAYOUT, f
 from flexible_robot_cosim.orchestrator.master.scenario import run_scenario
 from flexible_robot_cosim.orchestrator.ssp_io.package import list_scenarios
 
+from tests.long_forms import SCENARIO_STOP_TIME, long_form
+
 from .test_ssp import SCENARIOS
 
 METRIC_KEYS = {"rms_tracking_error", "max_tracking_error", "final_tracking_error",
@@ -116,11 +118,14 @@ def test_figure_8_keeps_every_panel_title_inside_the_figure(ssp_package):
         plt.close(figure)
 
 
+@long_form
 @pytest.mark.slow
-def test_all_scenarios_in_full_and_fls_tracks_better_than_baseline(full_runs):
-    """``cosim run all`` (the run's ``full_runs``, which exits 0)."""
+def test_all_scenarios_and_fls_tracks_better_than_baseline(full_runs):
+    """``cosim run all`` (the run's ``full_runs``, which exits 0): 3 s of each scenario, the
+    full 42 s in the long form."""
     metrics = {s: json.loads((full_runs / s / "metrics.json").read_text()) for s in SCENARIOS}
-    assert all(m["status"] == "completed" and m["simulated_time"] == 42.0 for m in metrics.values())
+    assert all(m["status"] == "completed" and m["simulated_time"] == SCENARIO_STOP_TIME
+               for m in metrics.values())
     baseline = metrics["baseline"]["rms_tracking_error"]
     for fls in ("fls-lqg-ekf", "fls-lqg-flaekf"):
         assert metrics[fls]["rms_tracking_error"] < baseline
