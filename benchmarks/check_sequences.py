@@ -1,7 +1,9 @@
-"""cosim check's random call sequences on the four FMUs × both FMI versions: counts and time.
+"""cosim check's random call sequences on the four FMUs × both FMI versions and the Model
+Exchange plant: counts and time.
 
 Per FMU and version: N sequences (default 2,000, up to 40 calls each, seeded) in one probe
-process through ``cosim check``'s runner, as ``cosim check FMU --only sequences`` runs them;
+process through ``cosim check``'s runner, as ``cosim check FMU --only sequences`` runs them
+(``--only me_sequences`` on the Model Exchange plant, FMI 3.0);
 prints the sequences and calls made, the refusals (each must come with a message), the
 sequences that ended in Fatal, and the verdict (holds, fails, crashed, hung) with its time.
 Target: 0 crashes, 0 hangs, 0 unlogged refusals.
@@ -13,7 +15,8 @@ import argparse
 from pathlib import Path
 import time
 
-from flexible_robot_cosim.orchestrator.checking.runner import CheckOptions, check_fmus
+from flexible_robot_cosim.orchestrator.checking.runner import (
+    MODEL_EXCHANGE_SEQUENCES, SEQUENCES, CheckOptions, check_fmus)
 from flexible_robot_cosim.orchestrator.packaging.fmu_build import COSIMULATION_MODELS
 
 
@@ -25,12 +28,12 @@ def main():
     parser.add_argument("--jobs", type=int, default=2)
     args = parser.parse_args()
     fmus = [args.build_dir / folder / f"{model}.fmu" for folder in ("fmus", "fmus3")
-            for model in COSIMULATION_MODELS]
+            for model in COSIMULATION_MODELS] + [args.build_dir / "fmus3" / "FlexibleRobotME.fmu"]
     missing = [str(fmu) for fmu in fmus if not fmu.exists()]
     if missing:
         raise SystemExit(f"missing {', '.join(missing)}: run 'cosim build' first")
     options = CheckOptions(sequences=args.sequences, seed=args.seed, jobs=args.jobs,
-                           checks=("sequences",))
+                           checks=(SEQUENCES, MODEL_EXCHANGE_SEQUENCES))
     started = time.perf_counter()
     rows = check_fmus(fmus, options)
     wall = time.perf_counter() - started

@@ -210,7 +210,6 @@ class Instance:
     def __init__(self, fmu: Path, instance_name: str, folder: Path | None = None,
                  resource=RESOURCE_AS_FMPY, interface: str = "CoSimulation"):
         self.description, extracted = description_and_folder(fmu)
-        self.interface = interface
         folder = str(folder or extracted)
         self.variables = {v.name: v for v in self.description.modelVariables}
         self.log: list[tuple[int, str, str]] = []
