@@ -7,8 +7,8 @@ they had before the suite was cut to its ten minutes (``tests/long_forms.py``):
 =========================================================  =============  ==============
 test                                                       suite          long form
 =========================================================  =============  ==============
-ecos program, self-contained SSP = lean, baseline and       3 s            42 s
-fls-lqg-flaekf, FMI 2.0 and 3.0 (byte-equal CSVs)
+ecos program, self-contained SSP = lean, fls-lqg-flaekf,   3 s            42 s
+FMI 2.0 and 3.0 (byte-equal CSVs); the baseline              (not run)      42 s
 ecospy: the SSP against our master (Jacobi), 2 scenarios    3 s            42 s
 × 2 FMI versions
 libcosim: the SSP against our master (Jacobi), 2 scenarios  3 s            42 s

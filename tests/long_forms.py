@@ -22,6 +22,15 @@ LONG_FORMS = "COSIM_TESTS_LONG_FORMS"
 long_form = pytest.mark.long_form
 
 
+def long_form_only(test):
+    """Mark ``test`` as one whose property the suite proves with another test's shorter run:
+    it runs in the long form only (``make bench``) and is skipped in the suite, saying why."""
+    skipped = pytest.mark.skipif(os.environ.get(LONG_FORMS) != "1",
+                                 reason="long form only (make bench): the suite proves it "
+                                        "with a shorter run of another test")
+    return long_form(skipped(test))
+
+
 def short_or_long(short, long):
     """``long`` in a long-form run (:data:`LONG_FORMS` is 1), else ``short``."""
     return long if os.environ.get(LONG_FORMS) == "1" else short

@@ -27,7 +27,7 @@ import pytest
 
 from flexible_robot_cosim.orchestrator.packaging.export import python_environment
 
-from tests.long_forms import long_form, short_or_long
+from tests.long_forms import long_form, long_form_only, short_or_long
 
 from .conftest import SSP_NAMES
 from .hidden_python import can_hide, run_without_python
@@ -128,11 +128,13 @@ def _column(data: bytes, name: str) -> set[str]:
     return {row[index] for row in rows}
 
 
-@long_form
+@long_form_only
 @VERSIONS
 def test_the_self_contained_ssp_in_the_ecos_program_without_any_python_writes_the_lean_csv(
         programs, self_contained_dir, ssp_package, ssp_package3, clean_room, tmp_path, version):
-    """The baseline (the SSD's default parameter set), 3 s (42 s in its long form)."""
+    """The baseline (the SSD's default parameter set), 42 s: in the long form only; the
+    suite proves the same bytes with fls-lqg-flaekf (below, every FMU at work) and with
+    proxyfmu (the SSD's default set)."""
     lean = {2: ssp_package, 3: ssp_package3}[version]
     expected = _simulate(programs, lean, tmp_path / "lean", STOP_TIME, hidden=False)
     for column, value in [("controller::fls[BOOL]", "0"), ("controller::lqg[BOOL]", "0"),
