@@ -21,7 +21,7 @@ from .packaging.fmu_build import FMI_VERSIONS, FMU_SOURCES
 
 def _build(args) -> int:
     from .api import build
-    for path in build(args.build_dir, args.models, args.self_contained):
+    for path in build(args.build_dir, args.models, args.self_contained, args.platforms):
         print(f"{'packed' if path.suffix == '.ssp' else 'built'} {path}")
     return 0
 
@@ -42,7 +42,8 @@ def _built_fmu(args) -> Path:
 def _export(args) -> int:
     from .packaging.export import export
     versions = list(FMI_VERSIONS) if args.fmi_version is None else [args.fmi_version]
-    files = export(args.build_dir, args.destination, versions, args.self_contained)
+    files = export(args.build_dir, args.destination, versions, args.self_contained,
+                   args.platforms)
     print(f"exported {len(files)} files to {args.destination} (see {args.destination / 'README.md'})")
     return 0
 
@@ -219,6 +220,7 @@ def make_parser() -> argparse.ArgumentParser:
                             "standard library and the FMU's packages, for x86-64 Linux): "
                             "they run in any FMI tool with nothing installed (default: lean "
                             "FMUs that run in the importer's Python)")
+    add_platforms_option(build)
     build.set_defaults(handler=_build)
 
     describe = commands.add_parser("describe", formatter_class=formatter,
@@ -260,6 +262,7 @@ def make_parser() -> argparse.ArgumentParser:
                            help="export self-contained FMUs, made from the build's lean ones "
                                 "(see 'cosim build --self-contained'); a build of "
                                 "self-contained FMUs is exported as such either way")
+    add_platforms_option(exporting)
     exporting.set_defaults(handler=_export)
 
     listing = commands.add_parser("list", formatter_class=formatter,
@@ -394,6 +397,24 @@ def make_parser() -> argparse.ArgumentParser:
                                "is refused with the list); repeatable (default: every row)")
     checking.set_defaults(handler=_check)
     return parser
+
+
+def _platforms(text: str) -> tuple[str, ...]:
+    chosen = tuple(p.strip() for p in text.split(",") if p.strip())
+    unknown = [p for p in chosen if p not in ("linux", "windows")]
+    if unknown or "linux" not in chosen:
+        raise argparse.ArgumentTypeError(
+            f"{text!r}: a comma-separated list of linux and windows, with linux")
+    return chosen
+
+
+def add_platforms_option(parser) -> None:
+    """``--platforms``, of the self-contained FMUs."""
+    parser.add_argument("--platforms", type=_platforms, default=("linux",), metavar="LIST",
+                        help="with --self-contained: the platforms each FMU serves, "
+                             "'linux' or 'linux,windows' (Windows: the embeddable CPython and "
+                             "Windows wheels from PyPI, cached in ~/.cache/flexible-robot-cosim; "
+                             "needs mingw-w64, Debian's gcc-mingw-w64-x86-64) (default: linux)")
 
 
 def main(argv=None) -> int:

@@ -22,13 +22,19 @@ LONG_FORMS = "COSIM_TESTS_LONG_FORMS"
 long_form = pytest.mark.long_form
 
 
+#: The marks of a test (or a parameter of one) whose property the suite proves with another
+#: test's shorter run: it runs in the long form only (``make bench``) and is skipped in the
+#: suite, saying why.
+LONG_FORM_ONLY = (long_form, pytest.mark.skipif(
+    os.environ.get(LONG_FORMS) != "1",
+    reason="long form only (make bench): the suite proves it with a shorter run of another test"))
+
+
 def long_form_only(test):
-    """Mark ``test`` as one whose property the suite proves with another test's shorter run:
-    it runs in the long form only (``make bench``) and is skipped in the suite, saying why."""
-    skipped = pytest.mark.skipif(os.environ.get(LONG_FORMS) != "1",
-                                 reason="long form only (make bench): the suite proves it "
-                                        "with a shorter run of another test")
-    return long_form(skipped(test))
+    """Mark ``test`` with :data:`LONG_FORM_ONLY`."""
+    for mark in LONG_FORM_ONLY:
+        test = mark(test)
+    return test
 
 
 def short_or_long(short, long):

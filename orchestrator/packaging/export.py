@@ -39,7 +39,7 @@ PACKAGES = {2: ("FlexibleRobot.ssp", "fmus"), 3: ("FlexibleRobot-fmi3.ssp", "fmu
 
 
 def export(build_dir: Path, destination: Path, versions=(2, 3),
-           self_contained: bool = False) -> list[Path]:
+           self_contained: bool = False, platforms=("linux",)) -> list[Path]:
     """Copy the built FMUs and SSP packages of ``versions``, and the parameter sets, into
     ``destination`` and write its README.
 
@@ -56,6 +56,9 @@ def export(build_dir: Path, destination: Path, versions=(2, 3),
         build where it holds lean ones; with the FMI 2.0 SSP, the system FMU carries one
         runtime for its four FMUs.  A build of self-contained FMUs is exported as such
         either way.
+    platforms : sequence of str
+        The platforms the self-contained FMUs made here serve (``"linux"``, ``"windows"``);
+        the system FMU's embedded FMUs serve Linux only.
 
     Raises
     ------
@@ -76,7 +79,7 @@ def export(build_dir: Path, destination: Path, versions=(2, 3),
     if convert:
         from ..ssp_io.package import pack_ssp
         made = make_all_self_contained({destination / PACKAGES[version][1]: fmus
-                                        for version, (fmus, _) in built.items()})
+                                        for version, (fmus, _) in built.items()}, platforms)
     written = []
     for version, (fmus, package) in built.items():
         folder = destination / PACKAGES[version][1]

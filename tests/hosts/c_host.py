@@ -8,7 +8,7 @@ README tells users to set: ``LD_PRELOAD``, ``PYTHONHOME``, ``PYTHONPATH`` and no
 
 from __future__ import annotations
 
-from pathlib import Path
+from pathlib import Path, PureWindowsPath
 import shutil
 import subprocess
 import tempfile
@@ -41,8 +41,8 @@ class Loaded:
     with it: a self-contained FMU unpacks to 100 MB) and what the host needs of its model
     description."""
 
-    def __init__(self, fmu: Path, instance: str, folder: Path):
-        self.instance = instance
+    def __init__(self, fmu: Path, instance: str, folder: Path, system: str = "linux"):
+        self.instance, self.system = instance, system
         self.description = fmpy.read_model_description(str(fmu))
         folder.mkdir(parents=True, exist_ok=True)
         self.folder = Path(fmpy.extract(str(fmu), tempfile.mkdtemp(prefix=f"{instance}_",
@@ -53,14 +53,21 @@ class Loaded:
                         if v.causality == "output" and v.type in ("Real", "Float64")]
 
     def declaration(self) -> str:
+        """The host's ``fmu`` line: on Windows (Wine), the ``Z:`` paths of the same files."""
         identifier = self.description.coSimulation.modelIdentifier
-        if self.description.fmiVersion.startswith("3"):  # a platform tuple, a resource path
-            binary = self.folder / "binaries" / "x86_64-linux" / f"{identifier}.so"
+        three = self.description.fmiVersion.startswith("3")
+        platform, suffix = {("linux", False): ("linux64", ".so"),
+                            ("linux", True): ("x86_64-linux", ".so"),
+                            ("windows", False): ("win64", ".dll"),
+                            ("windows", True): ("x86_64-windows", ".dll")}[self.system, three]
+        binary = self.folder / "binaries" / platform / f"{identifier}{suffix}"
+        resources = self.folder / "resources"
+        if self.system == "windows":
+            binary, resources = wine_path(binary), PureWindowsPath(wine_path(resources))
+        if three:  # a platform tuple, a resource path
             return (f"fmu {binary} {self.instance} {self.description.instantiationToken} "
-                    f"{self.folder / 'resources'}/")
-        binary = self.folder / "binaries" / "linux64" / f"{identifier}.so"
-        return (f"fmu {binary} {self.instance} {self.description.guid} "
-                f"{(self.folder / 'resources').as_uri()}")
+                    f"{resources}{'/' if self.system == 'linux' else chr(92)}")
+        return (f"fmu {binary} {self.instance} {self.description.guid} {resources.as_uri()}")
 
     def parameter_lines(self, index: int, values: dict) -> list[str]:
         lines = []
@@ -75,14 +82,20 @@ class Loaded:
                 + [f"output {index} {self.variables[n].valueReference}" for n in self.outputs])
 
 
+def wine_path(path: Path) -> str:
+    """``path`` as a Windows program under Wine names it (Wine's ``Z:`` drive is ``/``)."""
+    return "Z:" + str(Path(path).resolve()).replace("/", "\\")
+
+
 def system_config(package: Path, scenario_id: str, folder: Path, stop_time: float,
-                  step: float = 1e-3) -> tuple[Path, list[str]]:
+                  step: float = 1e-3, system: str = "linux") -> tuple[Path, list[str]]:
     """The configuration of ``package``'s closed loop with ``scenario_id``'s parameters, and
-    the names ``instance.output`` of the host's output columns."""
+    the names ``instance.output`` of the host's output columns (``system``: the binaries
+    the host loads, ``"linux"`` or ``"windows"``)."""
     structure = read_ssd(extract_ssp(package, folder / "ssp"))
     scenario = next(s for s in list_scenarios(package) if s.id == scenario_id)
     parameters = component_parameters(structure, scenario, {})
-    loaded = [Loaded(folder / "ssp" / c.source, name, folder / "unpacked")
+    loaded = [Loaded(folder / "ssp" / c.source, name, folder / "unpacked", system)
               for name, c in structure.components.items()]
     position = {fmu.instance: i for i, fmu in enumerate(loaded)}
     lines = [fmu.declaration() for fmu in loaded]
@@ -99,9 +112,9 @@ def system_config(package: Path, scenario_id: str, folder: Path, stop_time: floa
 
 
 def single_config(fmu: Path, folder: Path, start_values: dict, inputs: dict,
-                  steps: int, step: float = 1e-3) -> tuple[Path, list[str]]:
+                  steps: int, step: float = 1e-3, system: str = "linux") -> tuple[Path, list[str]]:
     """One FMU alone, its inputs held at ``inputs``."""
-    loaded = Loaded(fmu, "alone", folder / "unpacked")
+    loaded = Loaded(fmu, "alone", folder / "unpacked", system)
     lines = [loaded.declaration(), *loaded.parameter_lines(0, {**start_values, **inputs}),
              *loaded.variable_lines(0), f"run 0.0 {step!r} {steps}"]
     config = folder / "alone.cfg"

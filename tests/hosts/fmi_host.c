@@ -1,7 +1,8 @@
 /* A small FMI co-simulation importer that is not a Python program: FMI 2.0, or FMI 3.0 when
  * compiled with -DFMI_VERSION=3.
  *
- * It declares the few FMI types it needs itself, loads each FMU's binary with dlopen and
+ * It declares the few FMI types it needs itself, loads each FMU's binary with dlopen (on
+ * Windows, cross-compiled with mingw-w64: LoadLibraryA with no flags, as the FMI Library does) and
  * drives the FMUs the way the project's master does in Jacobi mode: instantiate, set up,
  * set parameters, enter initialisation, exchange outputs to inputs until nothing changes,
  * exit initialisation, then at t_k = t0 + k h: read every output, record, set every input
@@ -21,9 +22,21 @@
  * FMI functions, and exits after freeing every instance.  Exit codes: 0 done, 1 a failed
  * call, 2 bad usage.
  */
-#include <dlfcn.h>
-#include <stdarg.h>
 #include <stdio.h>
+#ifdef _WIN32 /* cross-compiled with mingw-w64: loads an FMU as the FMI Library does */
+#include <windows.h>
+#define dlopen(path, flags) ((void *)LoadLibraryA(path))
+#define dlsym(library, name) ((void *)GetProcAddress((HMODULE)(library), name))
+static const char *dlerror(void)
+{
+    static char text[32];
+    snprintf(text, sizeof text, "Windows error %lu", (unsigned long)GetLastError());
+    return text;
+}
+#else
+#include <dlfcn.h>
+#endif
+#include <stdarg.h>
 #include <stdlib.h>
 #include <string.h>
 #include <time.h>

@@ -27,7 +27,7 @@ import pytest
 
 from flexible_robot_cosim.orchestrator.packaging.export import python_environment
 
-from tests.long_forms import long_form, long_form_only, short_or_long
+from tests.long_forms import LONG_FORM_ONLY, long_form, long_form_only, short_or_long
 
 from .conftest import SSP_NAMES
 from .hidden_python import can_hide, run_without_python
@@ -164,10 +164,12 @@ def test_the_fls_lqg_flaekf_scenario_in_the_ecos_program_without_any_python_writ
                      clean_room=clean_room) == expected
 
 
-@VERSIONS
+@pytest.mark.parametrize("version", [2, pytest.param(3, marks=LONG_FORM_ONLY)],
+                         ids=["fmi2", "fmi3"])
 def test_with_proxyfmu_sources_each_fmu_in_its_own_process_writes_the_same_csv(
         programs, self_contained_dir, ssp_package, ssp_package3, clean_room, tmp_path, version):
-    """Each self-contained FMU in a ``proxyfmu`` process of its own, 0.5 s."""
+    """Each self-contained FMU in a ``proxyfmu`` process of its own, 0.5 s (FMI 3.0 in the long
+    form only: one process per FMU is the same for both versions)."""
     lean = {2: ssp_package, 3: ssp_package3}[version]
     proxied = _with_new_ssd(self_contained_dir / "ssp" / SSP_NAMES[version],
                             tmp_path / SSP_NAMES[version], _through_proxyfmu)

@@ -9,6 +9,10 @@ resource-location form, concurrent instantiation from several threads, thread st
 with their threads, a logged message instead of a crash.  A self-contained FMU's layer also
 starts the Python it carries (:file:`bundled_python.c`, :mod:`..self_contained`); a lean
 FMU's runs in the importer's Python.  Building it needs gcc (Debian: ``apt-get install gcc``).
+The same sources compile for Windows with mingw-w64 (:file:`system.h` holds what the two
+systems do differently; :file:`bundled_python_windows.c` starts the embeddable CPython):
+``<id>.dll``, ``<id>_pythonfmu.dll`` and ``flexible_robot_rendezvous.dll`` in
+``binaries/win64`` (``x86_64-windows``) of a self-contained FMU built for Windows too.
 """
 
 from .build import (LINUX_PLATFORMS, WINDOWS_PLATFORMS, RENDEZVOUS_FILE, add_layer,

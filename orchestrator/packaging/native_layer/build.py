@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
 import shutil
 import subprocess
@@ -17,29 +18,57 @@ LINUX_PLATFORMS = {2: "linux64", 3: "x86_64-linux"}
 WINDOWS_PLATFORMS = {2: "win64", 3: "x86_64-windows"}
 
 SOURCES = Path(__file__).parent
-RENDEZVOUS_FILE = "flexible_robot_rendezvous.so"
 RENDEZVOUS_SONAME = "libflexible_robot_rendezvous.so.1"
 
 
-def original_binary(model_identifier: str) -> str:
+@dataclass(frozen=True)
+class System:
+    """How the layer is compiled for one operating system (x86-64)."""
+
+    name: str
+    platforms: dict           # FMI version: the binaries folder
+    suffix: str               # of a shared library
+    compilers: tuple          # tried in turn
+    package: str              # the Debian package of the compiler
+    flags: tuple
+    libraries: tuple
+
+
+SYSTEMS = {
+    "linux": System("linux", LINUX_PLATFORMS, ".so", ("gcc", "cc"), "gcc",
+                    ("-fPIC", "-fvisibility=hidden"), ("-ldl", "-lpthread")),
+    # mingw-w64; static: the binaries need nothing of the machine but KERNEL32 and msvcrt
+    "windows": System("windows", WINDOWS_PLATFORMS, ".dll", ("x86_64-w64-mingw32-gcc",),
+                      "gcc-mingw-w64-x86-64", ("-static",), ("-lpsapi",)),
+}
+
+#: The rendezvous library's file name on each system.
+RENDEZVOUS_FILES = {"linux": "flexible_robot_rendezvous.so",
+                    "windows": "flexible_robot_rendezvous.dll"}
+RENDEZVOUS_FILE = RENDEZVOUS_FILES["linux"]
+
+
+def original_binary(model_identifier: str, system: str = "linux") -> str:
     """The file name pythonfmu's binary is renamed to, beside the native layer."""
-    return f"{model_identifier}_pythonfmu.so"
+    return f"{model_identifier}_pythonfmu{SYSTEMS[system].suffix}"
 
 
-def _gcc(arguments, what: str) -> None:
-    compiler = shutil.which("gcc") or shutil.which("cc")
+def _compile(system: System, arguments, what: str) -> None:
+    compiler = next((found for name in system.compilers if (found := shutil.which(name))), None)
     if compiler is None:
-        raise ValueError(f"the native layer of our FMUs is compiled with gcc, not found on PATH "
-                         f"(Debian: apt-get install gcc); needed for {what}")
+        raise ValueError(f"the native layer of our FMUs for {system.name} is compiled with "
+                         f"{system.compilers[0]}, not found on PATH (Debian: apt-get install "
+                         f"{system.package}); needed for {what}")
     done = subprocess.run([compiler, "-O2", "-Wall", "-Werror", "-Wno-format-truncation",
-                           "-fPIC", "-shared", "-fvisibility=hidden", *arguments],
+                           "-shared", *system.flags, *arguments, *system.libraries],
                           capture_output=True, text=True)
     if done.returncode != 0:
         raise RuntimeError(f"compiling {what} failed:\n{done.stderr}")
 
 
-def compile_layer(fmi_version: int, model_identifier: str, folder: Path, runtime=None) -> Path:
-    """``gcc`` the layer of one FMU into ``folder/<model_identifier>.so``.
+def compile_layer(fmi_version: int, model_identifier: str, folder: Path, runtime=None,
+                  system: str = "linux") -> Path:
+    """Compile the layer of one FMU into ``folder/<model_identifier>.so`` (``.dll``).
 
     Parameters
     ----------
@@ -49,36 +78,40 @@ def compile_layer(fmi_version: int, model_identifier: str, folder: Path, runtime
         The FMU's (its functions' library name).
     folder : Path
         A scratch folder for the generated forwarders and the binary.
-    runtime : PythonRuntime, optional
-        The Python a self-contained FMU carries (its layer starts it); None for a lean FMU.
+    runtime : PythonRuntime or WindowsRuntime, optional
+        The Python a self-contained FMU carries (its layer starts it), of ``system``; None for
+        a lean FMU.
+    system : str
+        ``"linux"`` (gcc) or ``"windows"`` (mingw-w64).
 
     Returns
     -------
     Path
         The binary.
     """
+    target = SYSTEMS[system]
     (folder / "forwarders.inc").write_text(forwarders_source(fmi_version), encoding="utf-8")
-    output = folder / f"{model_identifier}.so"
-    defines = {"FMI_VERSION": str(fmi_version), "PLATFORM": f'"{LINUX_PLATFORMS[fmi_version]}"',
+    output = folder / f"{model_identifier}{target.suffix}"
+    defines = {"FMI_VERSION": str(fmi_version), "PLATFORM": f'"{target.platforms[fmi_version]}"',
                "MODEL_IDENTIFIER": f'"{model_identifier}"',
-               "ORIGINAL_BINARY": f'"{original_binary(model_identifier)}"'}
+               "ORIGINAL_BINARY": f'"{original_binary(model_identifier, system)}"'}
     sources, includes = [SOURCES / "layer.c"], []
     if runtime is not None:
-        defines.update(BUNDLED_PYTHON="1", PYTHON_LIBRARY=f'"{runtime.library.name}"',
-                       PYTHON_VERSION=f'"{runtime.version}"')
-        sources.append(SOURCES / "bundled_python.c")
-        includes.append(f"-I{runtime.include}")
-    _gcc([*(f"-D{k}={v}" for k, v in defines.items()), *includes, f"-I{HEADERS}",
-          f"-I{folder}", f"-I{SOURCES}", "-o", str(output), *map(str, sources), "-ldl",
-          "-lpthread"], f"the native layer of {model_identifier}")
+        start, runtime_defines, includes = runtime.layer_start()
+        defines.update(BUNDLED_PYTHON="1", **runtime_defines)
+        sources.append(SOURCES / start)
+    _compile(target, [*(f"-D{k}={v}" for k, v in defines.items()), *includes, f"-I{HEADERS}",
+                      f"-I{folder}", f"-I{SOURCES}", "-o", str(output), *map(str, sources)],
+             f"the native layer of {model_identifier}")
     return output
 
 
-def compile_rendezvous(folder: Path) -> Path:
-    """``gcc`` the rendezvous library (the same for every FMU) into ``folder``."""
-    output = folder / RENDEZVOUS_FILE
-    _gcc([f"-Wl,-soname,{RENDEZVOUS_SONAME}", f"-I{SOURCES}", "-o", str(output),
-          str(SOURCES / "rendezvous.c"), "-lpthread"], "the native layer's rendezvous")
+def compile_rendezvous(folder: Path, system: str = "linux") -> Path:
+    """Compile the rendezvous library (the same for every FMU) into ``folder``."""
+    output = folder / RENDEZVOUS_FILES[system]
+    soname = [f"-Wl,-soname,{RENDEZVOUS_SONAME}"] if system == "linux" else []
+    _compile(SYSTEMS[system], [*soname, f"-I{SOURCES}", "-o", str(output),
+                               str(SOURCES / "rendezvous.c")], "the native layer's rendezvous")
     return output
 
 

@@ -157,8 +157,9 @@ def forwarders_source(fmi_version: int) -> str:
     function of pythonfmu's binary (included by :file:`layer.c`)."""
     every = functions(fmi_version)
     pointers = [f"static {f.name}TYPE *real_{f.name};" for f in every]
-    resolve = ["static void resolve(void *library)", "{"]
-    resolve += [f"    real_{f.name} = ({f.name}TYPE *)dlsym(library, \"{f.name}\");" for f in every]
+    resolve = ["static void resolve(library original)", "{"]
+    resolve += [f"    real_{f.name} = ({f.name}TYPE *)library_symbol(original, \"{f.name}\");"
+                for f in every]
     resolve.append("}")
     definitions = [_definition(f, fmi_version) for f in every]
     machine = ['#include "model_exchange.h"', ""] if fmi_version == 3 else []

@@ -38,18 +38,24 @@
  * Whatever fails is logged through the importer's callback, naming the FMU and what it could
  * not find, and the instantiation returns NULL.
  *
+ * The same source is the Windows layer, cross-compiled with mingw-w64: system.h holds what
+ * differs (LoadLibraryExW by full path for dlopen, the python3X.dll among the process's
+ * modules for the global scope, UTF-16 paths), bundled_python_windows.c the start of the
+ * embeddable CPython, and resource_folder also decodes Windows' forms (file:///C:/..,
+ * file://D:\.., backslashes).
+ *
  * Compiled by native_layer/build.py with FMI_VERSION, PLATFORM, MODEL_IDENTIFIER and
- * ORIGINAL_BINARY defined, and for a self-contained FMU BUNDLED_PYTHON with PYTHON_LIBRARY
- * and PYTHON_VERSION.
+ * ORIGINAL_BINARY defined, and for a self-contained FMU BUNDLED_PYTHON with RUNTIME_FOLDER
+ * (under resources/), PYTHON_LIBRARY (its path in that folder) and PYTHON_VERSION.
  */
 #define _GNU_SOURCE
-#include <dlfcn.h>
+#include <ctype.h>
 #include <limits.h>
-#include <pthread.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <unistd.h>
+
+#include "system.h"
 
 #if FMI_VERSION == 2
 #include "fmi2Functions.h"
@@ -61,7 +67,7 @@
 
 #ifdef BUNDLED_PYTHON
 #define KIND " (self-contained)"
-int start_bundled_python(void *library, const char *home, char *failure, size_t size);
+int start_bundled_python(library python, const char *home, char *failure, size_t size);
 #else
 #define KIND ""
 #endif
@@ -80,15 +86,14 @@ static void (*keep_thread_state)(void); /* rendezvous_keep_thread_state */
 static void (*reset_at_exit)(void (*)(void)); /* rendezvous_reset_at_exit */
 static __thread int thread_kept;
 
-static void resolve(void *library);
+static void resolve(library original);
 
 #define SAY(buffer, ...) snprintf(buffer, MESSAGE_SIZE, MODEL_IDENTIFIER KIND ": " __VA_ARGS__)
 
 /* The folder this library was loaded from (ROOT/binaries/PLATFORM), into folder. */
 static int own_folder(char *folder)
 {
-    Dl_info info;
-    if (!dladdr((void *)&own_folder, &info) || !realpath(info.dli_fname, folder)) return 0;
+    if (!library_path_of((const void *)&own_folder, folder)) return 0;
     char *slash = strrchr(folder, '/');
     if (slash == NULL) return 0;
     *slash = '\0';
@@ -108,25 +113,27 @@ __attribute__((constructor)) static void meet(void)
         char *slash = strrchr(root, '/');
         if (slash != NULL) *slash = '\0';
     }
-    void *library = dlopen(RENDEZVOUS_SONAME, RTLD_NOW | RTLD_NOLOAD);
-    if (library == NULL) {
+    char why[MESSAGE_SIZE] = "";
+    library shared = library_loaded(RENDEZVOUS_SONAME);
+    if (shared == NULL) {
         char path[PATH_MAX + 64];
         snprintf(path, sizeof path, "%s/" RENDEZVOUS_FILE, folder);
-        library = dlopen(path, RTLD_NOW | RTLD_LOCAL | RTLD_NODELETE);
+        shared = library_load_kept(path, why, sizeof why);
     }
-    struct rendezvous *(*find)(void) = library ? dlsym(library, "rendezvous") : NULL;
+    struct rendezvous *(*find)(void) =
+        shared ? (struct rendezvous *(*)(void))library_symbol(shared, "rendezvous") : NULL;
     if (find == NULL || find()->version != RENDEZVOUS_VERSION) {
         SAY(meeting_failure, "cannot load " RENDEZVOUS_FILE " beside it: %s",
-            library ? "another layout" : dlerror());
+            shared ? "another layout" : why);
         return;
     }
-    keep_thread_state = (void (*)(void))dlsym(library, "rendezvous_keep_thread_state");
-    reset_at_exit = (void (*)(void (*)(void)))dlsym(library, "rendezvous_reset_at_exit");
+    keep_thread_state = (void (*)(void))library_symbol(shared, "rendezvous_keep_thread_state");
+    reset_at_exit = (void (*)(void (*)(void)))library_symbol(shared, "rendezvous_reset_at_exit");
     meeting = find();
 }
 
-/* The Python C API of library (a handle or RTLD_DEFAULT) into the rendezvous, once. */
-static int look_up(void *library, char *failure)
+/* The Python C API of python (a library, or NULL: the process's) into the rendezvous, once. */
+static int look_up(library python, char *failure)
 {
     if (meeting->api.IsInitialized != NULL) {
         py = &meeting->api;
@@ -134,7 +141,8 @@ static int look_up(void *library, char *failure)
     }
     struct python_api api;
 #define LOOK_UP(field, name) \
-    if ((*(void **)&api.field = dlsym(library, name)) == NULL) { \
+    if ((*(void **)&api.field = python ? library_symbol(python, name) \
+                                       : process_symbol(name)) == NULL) { \
         SAY(failure, "the Python library has no %s", name); \
         return 0; \
     }
@@ -254,16 +262,17 @@ static int with_gil(const char *name, const char *a, const char *b, char *answer
 }
 
 #ifdef BUNDLED_PYTHON
-static char home[PATH_MAX + 32];    /* this FMU's runtime: ROOT/resources/python or ../python */
+static char home[PATH_MAX + 32];    /* this FMU's runtime: ROOT/resources/RUNTIME_FOLDER */
 
-/* The runtime's folder: ROOT/resources/python, or for an FMU unpacked in a container's
- * resources/NN/ that carries none, the container's resources/python; 0 where neither is. */
+/* The runtime's folder: ROOT/resources/RUNTIME_FOLDER (python, or python-windows), or for an
+ * FMU unpacked in a container's resources/NN/ that carries none, the container's; 0 where
+ * neither is. */
 static int find_runtime(void)
 {
-    char library[sizeof home + 64 + sizeof PYTHON_LIBRARY];
-    snprintf(home, sizeof home, "%s/resources/python", root);
-    snprintf(library, sizeof library, "%s/lib/" PYTHON_LIBRARY, home);
-    if (access(library, R_OK) == 0) return 1;
+    char library_file[sizeof home + 64 + sizeof PYTHON_LIBRARY];
+    snprintf(home, sizeof home, "%s/resources/" RUNTIME_FOLDER, root);
+    snprintf(library_file, sizeof library_file, "%s/" PYTHON_LIBRARY, home);
+    if (file_readable(library_file)) return 1;
     char outer[PATH_MAX];
     snprintf(outer, sizeof outer, "%s", root);
     char *slash = strrchr(outer, '/');
@@ -272,9 +281,9 @@ static int find_runtime(void)
     const char *name = strrchr(outer, '/') ? strrchr(outer, '/') + 1 : outer;
     if (strcmp(name, "resources") != 0) return 0;
     char shared[sizeof home];
-    snprintf(shared, sizeof shared, "%s/python", outer);
-    snprintf(library, sizeof library, "%s/lib/" PYTHON_LIBRARY, shared);
-    if (access(library, R_OK) != 0) return 0;
+    snprintf(shared, sizeof shared, "%s/" RUNTIME_FOLDER, outer);
+    snprintf(library_file, sizeof library_file, "%s/" PYTHON_LIBRARY, shared);
+    if (!file_readable(library_file)) return 0;
     snprintf(home, sizeof home, "%s", shared);
     return 1;
 }
@@ -285,20 +294,20 @@ static int find_runtime(void)
  * so that it leaves nothing behind for another FMU. */
 static int start_ours(char *failure)
 {
-    char library[sizeof home + 64 + sizeof PYTHON_LIBRARY];
-    snprintf(library, sizeof library, "%s/lib/" PYTHON_LIBRARY, home);
-    void *python = dlopen(library, RTLD_NOW | RTLD_LOCAL);
+    char library_file[sizeof home + 64 + sizeof PYTHON_LIBRARY];
+    snprintf(library_file, sizeof library_file, "%s/" PYTHON_LIBRARY, home);
+    char why[MESSAGE_SIZE];
+    library python = library_load(library_file, why, sizeof why);
     if (python == NULL) {
-        SAY(failure, "cannot load the bundled Python library: %s", dlerror());
+        SAY(failure, "cannot load the bundled Python library: %s", why);
         return 0;
     }
-    char why[MESSAGE_SIZE];
     if (!start_bundled_python(python, home, why, sizeof why)) {
-        dlclose(python);
+        library_unload(python);
         SAY(failure, "cannot start the bundled Python (home %s): %s", home, why);
         return 0;
     }
-    dlopen(library, RTLD_NOW | RTLD_NOLOAD | RTLD_GLOBAL);
+    library_make_global(library_file);
     meeting->python = python;
     snprintf(meeting->python_version, sizeof meeting->python_version, "%s", PYTHON_VERSION);
     snprintf(meeting->home, sizeof meeting->home, "%s", home);
@@ -312,7 +321,7 @@ static int start_ours(char *failure)
  * the same Python, else refuse. */
 static int follow_runtime(int found, char *failure)
 {
-    if (strcmp(meeting->home, home) == 0 || access(meeting->home, R_OK) == 0) return 1;
+    if (strcmp(meeting->home, home) == 0 || file_readable(meeting->home)) return 1;
     if (!found || strcmp(meeting->python_version, PYTHON_VERSION) != 0) {
         SAY(failure, "this process runs the Python %s an FMU started from %s, which has been "
             "deleted since; this FMU brings %s", meeting->python_version, meeting->home,
@@ -342,10 +351,10 @@ static int find_python(char *failure)
                                          && follow_runtime(found, failure)
                                          && offer_packages(found, failure);
 #endif
-    if (dlsym(RTLD_DEFAULT, "Py_IsInitialized") == NULL) {
+    if (process_symbol("Py_IsInitialized") == NULL) {
 #ifdef BUNDLED_PYTHON
         if (!found) {
-            SAY(failure, "cannot load the bundled Python library: no %s/lib/" PYTHON_LIBRARY,
+            SAY(failure, "cannot load the bundled Python library: no %s/" PYTHON_LIBRARY,
                 home);
             return 0;
         }
@@ -357,7 +366,7 @@ static int find_python(char *failure)
         return 0;
 #endif
     }
-    if (!look_up(RTLD_DEFAULT, failure)) return 0;
+    if (!look_up(NULL, failure)) return 0;
     if (!py->IsInitialized()) {
 #ifdef BUNDLED_PYTHON
         char theirs[16];
@@ -370,7 +379,7 @@ static int find_python(char *failure)
 #else
         /* pythonfmu's binary starts it, as it does without this layer; in UTF-8 mode, so
          * that a folder name outside ASCII reads right under the C locale of a bare host */
-        int *utf8_mode = (int *)dlsym(RTLD_DEFAULT, "Py_UTF8Mode");
+        int *utf8_mode = (int *)process_symbol("Py_UTF8Mode");
         if (utf8_mode != NULL) *utf8_mode = 1;
         return 1;
 #endif
@@ -392,13 +401,14 @@ static int bring_up(char *failure)
     if (!find_python(failure)) return 0;
     char binary[PATH_MAX + 64];
     snprintf(binary, sizeof binary, "%s/binaries/" PLATFORM "/" ORIGINAL_BINARY, root);
-    void *library = dlopen(binary, RTLD_NOW | RTLD_LOCAL);
-    if (library == NULL) {
-        SAY(failure, "cannot load pythonfmu's binary: %s", dlerror());
+    char why[MESSAGE_SIZE];
+    library original = library_load(binary, why, sizeof why);
+    if (original == NULL) {
+        SAY(failure, "cannot load pythonfmu's binary: %s", why);
         return 0;
     }
-    resolve(library);
-    drop_guard = (void (*)(void))dlsym(library, "finalizePythonInterpreter");
+    resolve(original);
+    drop_guard = (void (*)(void))library_symbol(original, "finalizePythonInterpreter");
     if (drop_guard != NULL) reset_at_exit(drop_guard);
     ready = 1;
     return 1;
@@ -422,6 +432,10 @@ static int resource_folder(const char *given, char *folder, char *failure)
     int uri = strncmp(given, "file:", 5) == 0;
     if (uri) {
         path = given + 5;
+#ifdef _WIN32
+        if (path[0] == '/' && path[1] == '/' && isalpha((unsigned char)path[2]) && path[3] == ':')
+            path += 2; /* file://D:\... (a drive where the authority would be) */
+#endif
         if (strncmp(path, "//", 2) == 0) { /* an authority: empty or localhost */
             const char *end = strchr(path + 2, '/');
             size_t length = end ? (size_t)(end - path - 2) : strlen(path + 2);
@@ -442,8 +456,14 @@ static int resource_folder(const char *given, char *folder, char *failure)
         }
     }
     folder[n] = '\0';
+#ifdef _WIN32
+    for (char *c = folder; *c; c++) /* file:///C:\dir\ and FMI 3.0's C:\dir\ */
+        if (*c == '\\') *c = '/';
+    if (folder[0] == '/' && isalpha((unsigned char)folder[1]) && folder[2] == ':')
+        memmove(folder, folder + 1, n--); /* /C:/dir of file:///C:/dir */
+#endif
     while (n > 1 && folder[n - 1] == '/') folder[--n] = '\0';
-    if (folder[0] != '/') {
+    if (!absolute(folder)) {
         SAY(failure, "the resource location %s is not an absolute file URI or path", given);
         return 0;
     }
@@ -461,7 +481,7 @@ static int entry_importable(const char *resources, char *failure)
 {
     char path[PATH_MAX + 32], module[256] = "";
     snprintf(path, sizeof path, "%s/slavemodule.txt", resources);
-    FILE *file = fopen(path, "r");
+    FILE *file = file_open(path);
     if (file == NULL || fscanf(file, "%255s", module) != 1) {
         if (file != NULL) fclose(file);
         SAY(failure, "cannot read %s", path);
@@ -509,22 +529,22 @@ struct instance {
     struct instance *next;
 };
 static struct instance *instances;
-static pthread_mutex_t instances_lock = PTHREAD_MUTEX_INITIALIZER;
+static plain_lock instances_lock = PLAIN_LOCK_INIT;
 
 static void remember(struct instance entry)
 {
     struct instance *made = malloc(sizeof *made);
     if (made == NULL) return;
     *made = entry;
-    pthread_mutex_lock(&instances_lock);
+    plain_lock_take(&instances_lock);
     made->next = instances;
     instances = made;
-    pthread_mutex_unlock(&instances_lock);
+    plain_lock_release(&instances_lock);
 }
 
 static void forget(void *handle)
 {
-    pthread_mutex_lock(&instances_lock);
+    plain_lock_take(&instances_lock);
     for (struct instance **entry = &instances; *entry != NULL; entry = &(*entry)->next)
         if ((*entry)->handle == handle) {
             struct instance *gone = *entry;
@@ -532,7 +552,7 @@ static void forget(void *handle)
             free(gone);
             break;
         }
-    pthread_mutex_unlock(&instances_lock);
+    plain_lock_release(&instances_lock);
 }
 
 /* Log that pythonfmu's binary lacks function name, through handle's importer. */
@@ -541,7 +561,7 @@ static void missing(void *handle, const char *name)
     char message[256];
     snprintf(message, sizeof message, MODEL_IDENTIFIER ": %s is not implemented (pythonfmu's "
              "binary has no such function)", name);
-    pthread_mutex_lock(&instances_lock);
+    plain_lock_take(&instances_lock);
     for (struct instance *entry = instances; entry != NULL; entry = entry->next)
         if (entry->handle == handle && entry->logger != NULL) {
 #if FMI_VERSION == 2
@@ -551,7 +571,7 @@ static void missing(void *handle, const char *name)
 #endif
             break;
         }
-    pthread_mutex_unlock(&instances_lock);
+    plain_lock_release(&instances_lock);
 }
 
 #if FMI_VERSION == 2
@@ -566,7 +586,11 @@ static void missing(void *handle, const char *name)
     snprintf(entry.name, sizeof entry.name, "%s", instanceName ? instanceName : ""); \
     remember(entry); \
 } while (0)
+#ifdef _WIN32
+#define HANDED(folder, handed) snprintf(handed, sizeof handed, "file:///%s", folder)
+#else
 #define HANDED(folder, handed) snprintf(handed, sizeof handed, "file://%s", folder)
+#endif
 #define MADE(function, made) ((void)0)
 #else
 #define REPORT(message) do { \
@@ -585,7 +609,7 @@ static void missing(void *handle, const char *name)
  * pythonfmu's function with `handed` in place of that argument. */
 #define INSTANTIATE(type, function, given, call) do { \
     char failure[MESSAGE_SIZE], folder[PATH_MAX], handed[PATH_MAX + 8]; \
-    if (meeting != NULL) pthread_mutex_lock(&meeting->lock); \
+    if (meeting != NULL) meeting_lock(&meeting->lock); \
     int ok = bring_up(failure) && resource_folder(given, folder, failure) \
              && (!running_now() || entry_importable(folder, failure)); \
     if (ok && real_##function == NULL) { \
@@ -604,7 +628,7 @@ static void missing(void *handle, const char *name)
     } else { \
         REPORT(failure); \
     } \
-    if (meeting != NULL) pthread_mutex_unlock(&meeting->lock); \
+    if (meeting != NULL) meeting_unlock(&meeting->lock); \
     return made; \
 } while (0)
 

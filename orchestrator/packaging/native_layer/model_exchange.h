@@ -55,7 +55,7 @@ static void refuse(struct instance *entry, const char *message)
 static int mode_allows(void *handle, int allowed, const char *name)
 {
     int ok = 1;
-    pthread_mutex_lock(&instances_lock);
+    plain_lock_take(&instances_lock);
     struct instance *entry = tracked(handle);
     if (entry != NULL && !(entry->mode & allowed)) {
         char message[256];
@@ -64,7 +64,7 @@ static int mode_allows(void *handle, int allowed, const char *name)
         refuse(entry, message);
         ok = 0;
     }
-    pthread_mutex_unlock(&instances_lock);
+    plain_lock_release(&instances_lock);
     return ok;
 }
 
@@ -72,7 +72,7 @@ static int mode_allows(void *handle, int allowed, const char *name)
 static int size_matches(void *handle, int what, size_t size, const void *array, const char *name)
 {
     int ok = 1;
-    pthread_mutex_lock(&instances_lock);
+    plain_lock_take(&instances_lock);
     struct instance *entry = tracked(handle);
     if (entry != NULL) {
         size_t expected = what == COUNT_STATES ? entry->states : entry->indicators;
@@ -89,7 +89,7 @@ static int size_matches(void *handle, int what, size_t size, const void *array, 
         }
         if (!ok) refuse(entry, message);
     }
-    pthread_mutex_unlock(&instances_lock);
+    plain_lock_release(&instances_lock);
     return ok;
 }
 
@@ -97,7 +97,7 @@ static int size_matches(void *handle, int what, size_t size, const void *array, 
 static int time_finite(void *handle, double time, const char *name)
 {
     int ok = 1;
-    pthread_mutex_lock(&instances_lock);
+    plain_lock_take(&instances_lock);
     struct instance *entry = tracked(handle);
     if (entry != NULL && !isfinite(time)) {
         char message[256];
@@ -106,7 +106,7 @@ static int time_finite(void *handle, double time, const char *name)
         refuse(entry, message);
         ok = 0;
     }
-    pthread_mutex_unlock(&instances_lock);
+    plain_lock_release(&instances_lock);
     return ok;
 }
 
@@ -114,10 +114,10 @@ static int time_finite(void *handle, double time, const char *name)
 static void mode_becomes(void *handle, int mode)
 {
     if (mode == MODE_UNCHANGED) return;
-    pthread_mutex_lock(&instances_lock);
+    plain_lock_take(&instances_lock);
     struct instance *entry = tracked(handle);
     if (entry != NULL) entry->mode = mode;
-    pthread_mutex_unlock(&instances_lock);
+    plain_lock_release(&instances_lock);
 }
 
 /* Track a Model Exchange instance just made: Instantiated, its sizes asked of the model. */
@@ -128,7 +128,7 @@ static void track_model_exchange(void *handle)
         real_fmi3GetNumberOfContinuousStates(handle, &states);
     if (real_fmi3GetNumberOfEventIndicators != NULL)
         real_fmi3GetNumberOfEventIndicators(handle, &indicators);
-    pthread_mutex_lock(&instances_lock);
+    plain_lock_take(&instances_lock);
     for (struct instance *entry = instances; entry != NULL; entry = entry->next)
         if (entry->handle == handle) {
             entry->model_exchange = 1;
@@ -136,5 +136,5 @@ static void track_model_exchange(void *handle)
             entry->states = states;
             entry->indicators = indicators;
         }
-    pthread_mutex_unlock(&instances_lock);
+    plain_lock_release(&instances_lock);
 }

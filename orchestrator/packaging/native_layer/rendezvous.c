@@ -11,10 +11,50 @@
  * the resets of pythonfmu's guards at exit (rendezvous_reset_at_exit).
  */
 #define _GNU_SOURCE /* PTHREAD_RECURSIVE_MUTEX_INITIALIZER_NP */
-#include <pthread.h>
 #include <stddef.h>
 
 #include "rendezvous.h"
+
+/* At the end of a thread that was given a state: free it (with the GIL, which it takes). */
+static void free_kept_state(void *state);
+
+#ifdef _WIN32
+/* Windows: the lock is made, and the fiber-local slot whose callback frees a thread's kept
+ * state when the thread ends, when the library is loaded. */
+static struct rendezvous meeting = {.version = RENDEZVOUS_VERSION};
+static DWORD kept = FLS_OUT_OF_INDEXES;
+
+static void WINAPI free_at_thread_end(void *state)
+{
+    if (state != NULL) free_kept_state(state);
+}
+
+BOOL WINAPI DllMain(HINSTANCE instance, DWORD reason, LPVOID reserved)
+{
+    (void)instance, (void)reserved;
+    if (reason == DLL_PROCESS_ATTACH) {
+        InitializeCriticalSection(&meeting.lock);
+        kept = FlsAlloc(free_at_thread_end);
+    }
+    return TRUE;
+}
+
+static void keep(void *state)
+{
+    FlsSetValue(kept, state);
+}
+
+RENDEZVOUS_EXPORT struct rendezvous *rendezvous(void)
+{
+    return &meeting;
+}
+
+RENDEZVOUS_EXPORT void rendezvous_reset_at_exit(void (*guard)(void))
+{
+    (void)guard;
+}
+#else
+#include <pthread.h>
 
 static struct rendezvous meeting = {
     .version = RENDEZVOUS_VERSION,
@@ -23,22 +63,17 @@ static struct rendezvous meeting = {
 static pthread_once_t key_once = PTHREAD_ONCE_INIT;
 static pthread_key_t kept;
 
-/* At the end of a thread that was given a state: free it (with the GIL, which it takes). */
-static void free_kept_state(void *state)
-{
-    struct python_api *py = &meeting.api;
-    if (py->IsInitialized == NULL || !py->IsInitialized()) return; /* finalized by its host */
-    py->Eval_RestoreThread(state);
-    py->ThreadState_Clear(state);
-    py->ThreadState_DeleteCurrent();
-}
-
 static void make_key(void)
 {
     pthread_key_create(&kept, free_kept_state);
 }
 
-__attribute__((visibility("default"))) struct rendezvous *rendezvous(void)
+static void keep(void *state)
+{
+    pthread_setspecific(kept, state);
+}
+
+RENDEZVOUS_EXPORT struct rendezvous *rendezvous(void)
 {
     pthread_once(&key_once, make_key);
     return &meeting;
@@ -55,15 +90,25 @@ static void reset(void *guard)
 /* Registered right after pythonfmu's binary is loaded, so run at exit before that binary's
  * C++ static destructors; as this library's, never when a layer is unloaded (a lean FMU's
  * guard may own the interpreter: resetting it finalizes Python). */
-__attribute__((visibility("default"))) void rendezvous_reset_at_exit(void (*guard)(void))
+RENDEZVOUS_EXPORT void rendezvous_reset_at_exit(void (*guard)(void))
 {
     __cxa_atexit(reset, (void *)guard, &__dso_handle);
 }
+#endif
 
-__attribute__((visibility("default"))) void rendezvous_keep_thread_state(void)
+static void free_kept_state(void *state)
+{
+    struct python_api *py = &meeting.api;
+    if (py->IsInitialized == NULL || !py->IsInitialized()) return; /* finalized by its host */
+    py->Eval_RestoreThread(state);
+    py->ThreadState_Clear(state);
+    py->ThreadState_DeleteCurrent();
+}
+
+RENDEZVOUS_EXPORT void rendezvous_keep_thread_state(void)
 {
     struct python_api *py = &meeting.api;
     if (py->GILState_GetThisThreadState() != NULL) return; /* a Python thread, or kept */
     py->GILState_Ensure();
-    pthread_setspecific(kept, py->Eval_SaveThread());
+    keep(py->Eval_SaveThread());
 }

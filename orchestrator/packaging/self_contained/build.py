@@ -18,9 +18,13 @@ import zipfile
 from lxml import etree
 
 from ..native_layer.build import (LINUX_PLATFORMS as PLATFORMS, WINDOWS_PLATFORMS as WINDOWS,
-                                  RENDEZVOUS_FILE, compile_layer, compile_rendezvous,
-                                  model_identifiers, original_binary)
+                                  RENDEZVOUS_FILE, RENDEZVOUS_FILES, compile_layer,
+                                  compile_rendezvous, model_identifiers, original_binary)
 from .runtime import PythonRuntime
+from .windows_runtime import FOLDER as WINDOWS_FOLDER, WindowsRuntime
+
+#: The systems a self-contained FMU can serve (``cosim build --platforms``).
+SYSTEMS = ("linux", "windows")
 
 
 def _self_contained_description(data: bytes) -> bytes:
@@ -88,7 +92,7 @@ interpreter and takes from the bundle only the packages the host lacks (Python {
 Nothing needs to be installed or set, and nothing beyond the FMI functions needs to be called.
 
 What the target machine needs: x86-64 Linux with glibc {glibc} or newer (the newest symbol
-version its binaries ask for) and a CPU of at least {cpu}.  There is no Windows binary: the Windows build of pythonfmu needs the importer's Python (the lean FMU).
+version its binaries ask for) and a CPU of at least {cpu}.  {windows}
 
 When it cannot start, the instantiation returns NULL and the importer's logger gets one message
 that begins "{identifier} (self-contained):" and names what is missing: the bundled Python
@@ -102,13 +106,24 @@ def carried_packages(record: dict) -> str:
         or "no other package"
 
 
-def _documented(page: bytes, record: dict, identifier: str, platform: str, glibc) -> bytes:
+_NO_WINDOWS = ("There is no Windows binary (built with --platforms linux): the Windows build "
+               "of pythonfmu needs the importer's Python (the lean FMU).")
+_WINDOWS = ("On x86-64 Windows, binaries/{platform}/{identifier}.dll is the layer in front of "
+            "pythonfmu's DLL; it starts the embeddable CPython {python} under "
+            "resources/python-windows with {packages} where the process has no Python.")
+
+
+def _documented(page: bytes, record: dict, identifier: str, platform: str, glibc,
+                windows: dict | None, version: int) -> bytes:
     """The FMU's documentation page with what its self-contained build needs of the target."""
+    where = _NO_WINDOWS if windows is None else _WINDOWS.format(
+        platform=WINDOWS[version], identifier=identifier, python=windows["python"],
+        packages=carried_packages(windows))
     text = _TARGET.format(python=record["python"], version=record["python"].rsplit(".", 1)[0],
                           packages=carried_packages(record),
                           platform=platform, identifier=identifier,
                           original=original_binary(identifier), glibc="%d.%d" % glibc,
-                          cpu=record["cpu_baseline"])
+                          cpu=record["cpu_baseline"], windows=where)
     return page.replace(b"</pre>", html.escape(text).encode() + b"</pre>", 1)
 
 
@@ -119,7 +134,7 @@ def requirements_of(fmu: Path) -> tuple[str, ...]:
 
 
 def make_self_contained(fmu: Path, destination: Path, runtime: PythonRuntime,
-                        runtime_zip: Path | None) -> Path:
+                        runtime_zip: Path | None, windows: WindowsRuntime | None = None) -> Path:
     """Write the self-contained twin of the built ``fmu`` to ``destination/<name>.fmu``.
 
     Parameters
@@ -133,7 +148,11 @@ def make_self_contained(fmu: Path, destination: Path, runtime: PythonRuntime,
     runtime_zip : Path or None
         The :func:`runtime_archive` of that interpreter for the FMU's requirements; None for
         an FMU that will be embedded in a container carrying one runtime for all
-        (:func:`embedded_twin`).
+        (:func:`embedded_twin`).  With ``windows``, the archive holds the Windows runtime
+        too (:func:`combined_archive`).
+    windows : WindowsRuntime, optional
+        Also serve x86-64 Windows: pythonfmu's DLL behind a Windows layer of ours that
+        starts the Windows runtime (default: Linux only).
 
     Returns
     -------
@@ -144,13 +163,15 @@ def make_self_contained(fmu: Path, destination: Path, runtime: PythonRuntime,
     target = destination / fmu.name
     if target.resolve() == fmu.resolve():
         raise ValueError(f"{fmu}: a self-contained FMU is written beside the lean one, not over it")
-    record = None
+    record = windows_record = None
     if runtime_zip is None:
         zipfile.ZipFile(target, "w").close()
     else:
         shutil.copyfile(runtime_zip, target)
         with zipfile.ZipFile(runtime_zip) as runtime_only:
             record = json.loads(runtime_only.read(RUNTIME_RECORD))
+            if windows is not None:
+                windows_record = json.loads(runtime_only.read(f"{WINDOWS_FOLDER}/runtime.json"))
     with zipfile.ZipFile(fmu) as lean:
         description = lean.read("modelDescription.xml")
         version = int(etree.fromstring(description).get("fmiVersion")[0])
@@ -163,7 +184,13 @@ def make_self_contained(fmu: Path, destination: Path, runtime: PythonRuntime,
             for item in lean.infolist():
                 name = item.filename
                 if name.startswith(f"binaries/{WINDOWS[version]}/"):
-                    continue  # the Windows binary would need the importer's Python
+                    if windows is None:
+                        continue  # the Windows binary would need the importer's Python
+                    if Path(name).stem in identifiers:  # pythonfmu's, behind our layer
+                        name = (f"binaries/{WINDOWS[version]}/"
+                                f"{original_binary(Path(name).stem, 'windows')}")
+                if name.startswith("binaries/darwin64/"):
+                    continue  # pythonfmu's macOS binary needs the importer's Python
                 if name == "documentation/index.html" and record is not None:
                     continue  # written below, with what the target needs
                 data = lean.read(item)
@@ -188,9 +215,15 @@ def make_self_contained(fmu: Path, destination: Path, runtime: PythonRuntime,
                               f"binaries/{platform}/{RENDEZVOUS_FILE}")
             for name in names:
                 glibc |= glibc_versions(lean.read(f"binaries/{platform}/{name}"))
+            if windows is not None:
+                for identifier in identifiers:
+                    layer = compile_layer(version, identifier, Path(scratch), windows, "windows")
+                    archive.write(layer, f"binaries/{WINDOWS[version]}/{identifier}.dll")
+                archive.write(compile_rendezvous(Path(scratch), "windows"),
+                              f"binaries/{WINDOWS[version]}/{RENDEZVOUS_FILES['windows']}")
             if record is not None:
                 page = _documented(lean.read("documentation/index.html"), record,
-                                   identifiers[0], platform, max(glibc))
+                                   identifiers[0], platform, max(glibc), windows_record, version)
                 archive.writestr("documentation/index.html", page)
     return target
 
@@ -225,12 +258,23 @@ def embedded_twin(fmu: Path, destination: Path, runtime: PythonRuntime) -> Path:
     target = destination / fmu.name
     with zipfile.ZipFile(fmu) as source, zipfile.ZipFile(target, "w", zipfile.ZIP_DEFLATED) as out:
         for item in source.infolist():
-            if not item.filename.startswith("resources/python/"):
+            if not item.filename.startswith(("resources/python/", f"{WINDOWS_FOLDER}/",
+                                             f"binaries/{WINDOWS[2]}/", f"binaries/{WINDOWS[3]}/")):
                 out.writestr(item, source.read(item))
     return target
 
 
-def make_all_self_contained(fmus_by_folder: dict) -> list[Path]:
+def combined_archive(linux: Path, windows: Path, destination: Path) -> Path:
+    """One zip of both runtime archives' members (each FMU then copies it whole)."""
+    with zipfile.ZipFile(destination, "w", zipfile.ZIP_DEFLATED) as combined:
+        for part in (linux, windows):
+            with zipfile.ZipFile(part) as archive:
+                for item in archive.infolist():
+                    combined.writestr(item, archive.read(item))
+    return destination
+
+
+def make_all_self_contained(fmus_by_folder: dict, platforms=("linux",)) -> list[Path]:
     """The self-contained twins of lean FMUs, with the running interpreter.
 
     Parameters
@@ -238,13 +282,26 @@ def make_all_self_contained(fmus_by_folder: dict) -> list[Path]:
     fmus_by_folder : dict
         ``{destination folder: [lean FMU, ...]}``; one runtime archive serves every FMU with
         the same requirements, in any folder.
+    platforms : sequence of str
+        ``"linux"`` (always served), ``"windows"``: also x86-64 Windows, with the Windows
+        runtime (:mod:`.windows_runtime`, downloaded from PyPI into its cache once).
 
     Returns
     -------
     list of Path
         The self-contained FMUs, in the order given.
+
+    Raises
+    ------
+    ValueError
+        An unknown platform, or a Windows runtime neither in the cache nor on PyPI.
     """
+    unknown = sorted(set(platforms) - set(SYSTEMS))
+    if unknown or "linux" not in platforms:
+        raise ValueError(f"--platforms {','.join(platforms)}: the platforms are "
+                         f"{', '.join(SYSTEMS)}, and linux is always one of them")
     runtime = PythonRuntime.of_this_interpreter()
+    windows = WindowsRuntime.in_cache() if "windows" in platforms else None
     made = []
     with tempfile.TemporaryDirectory(prefix="runtimes_") as scratch:
         archives = {}
@@ -252,8 +309,13 @@ def make_all_self_contained(fmus_by_folder: dict) -> list[Path]:
             for fmu in fmus:
                 requirements = requirements_of(fmu)
                 if requirements not in archives:
-                    archives[requirements] = runtime_archive(
-                        runtime, requirements, Path(scratch) / f"runtime{len(archives)}.zip")
+                    name = Path(scratch) / f"runtime{len(archives)}"
+                    archive = runtime_archive(runtime, requirements, name.with_suffix(".zip"))
+                    if windows is not None:
+                        archive = combined_archive(
+                            archive, windows.archive(requirements, Path(f"{name}-windows.zip")),
+                            Path(f"{name}-both.zip"))
+                    archives[requirements] = archive
                 made.append(make_self_contained(fmu, Path(destination), runtime,
-                                                archives[requirements]))
+                                                archives[requirements], windows))
     return made

@@ -43,8 +43,9 @@ PACKAGE_SUFFIXES_LEFT_OUT = (".pyi", ".pxd", ".pyx", ".h", ".c", ".cpp", ".f", "
 
 #: The subpackages kept of a requirement that is bigger than what the FMUs use of it:
 #: the FuzzyController solves its Riccati equation with scipy.linalg (which imports
-#: scipy._lib); scipy's other subpackages are 120 MB the FMUs never import.
-SUBPACKAGES = {"scipy": ("_lib", "linalg")}
+#: scipy._lib, and from scipy 1.18 on, the Windows runtime's, scipy._external); scipy's other
+#: subpackages are 120 MB the FMUs never import.
+SUBPACKAGES = {"scipy": ("_lib", "_external", "linalg")}
 
 
 @dataclass(frozen=True)
@@ -84,6 +85,14 @@ class PythonRuntime:
                              f"not found in {include} (Debian: apt-get install "
                              f"libpython{version}-dev)")
         return cls(version, library, Path(sysconfig.get_paths()["stdlib"]), include)
+
+    def layer_start(self) -> tuple[str, dict, list]:
+        """What the native layer is compiled with to start this runtime: its start's source,
+        its defines and include flags."""
+        return ("bundled_python.c", {"RUNTIME_FOLDER": '"python"',
+                                     "PYTHON_LIBRARY": f'"lib/{self.library.name}"',
+                                     "PYTHON_VERSION": f'"{self.version}"'},
+                [f"-I{self.include}"])
 
     def copy_to(self, destination: Path, requirements) -> Path:
         """Lay the runtime out in ``destination`` (``resources/python``) for ``requirements``
