@@ -8,7 +8,7 @@ they had before the suite was cut to its ten minutes (``tests/long_forms.py``):
 test                                                       suite          long form
 =========================================================  =============  ==============
 ecos program, self-contained SSP = lean, fls-lqg-flaekf,   3 s            42 s
-FMI 2.0 and 3.0 (byte-equal CSVs); the baseline              (not run)      42 s
+FMI 2.0 (byte-equal CSVs); FMI 3.0, and the baseline         (not run)      42 s
 ecos program with proxyfmu sources, FMI 3.0                 (not run)      0.5 s
 Windows binaries under Wine: the closed loop (all four FMUs (not run)      1 s
 built for Windows) = the Linux C host's to 1e-9 of scale

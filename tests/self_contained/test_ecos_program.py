@@ -146,11 +146,13 @@ def test_the_self_contained_ssp_in_the_ecos_program_without_any_python_writes_th
 
 
 @long_form
-@VERSIONS
+@pytest.mark.parametrize("version", [2, pytest.param(3, marks=LONG_FORM_ONLY)],
+                         ids=["fmi2", "fmi3"])
 def test_the_fls_lqg_flaekf_scenario_in_the_ecos_program_without_any_python_writes_the_lean_csv(
         programs, self_contained_dir, ssp_package, ssp_package3, clean_room, tmp_path, version):
     """Fig. 8 (d), 3 s (42 s in its long form): the FLS, the LQG law and the FLAEKF, all three
-    visibly switched on."""
+    visibly switched on.  FMI 3.0 in the long form only: the suite runs the self-contained
+    FMI 3.0 SSP in the C host, bit-identical to our master (test_self_contained.py)."""
     lean = _with_new_ssd({2: ssp_package, 3: ssp_package3}[version], tmp_path / "lean.ssp",
                          _scenario("fls-lqg-flaekf"))
     ours = _with_new_ssd(self_contained_dir / "ssp" / SSP_NAMES[version], tmp_path / "sc.ssp",

@@ -28,6 +28,8 @@ import numpy as np
 
 from flexible_robot_cosim.orchestrator.packaging.fmu_build import FMI_VERSIONS
 from flexible_robot_cosim.orchestrator.packaging.self_contained import build_self_contained
+from flexible_robot_cosim.orchestrator.packaging.self_contained.build import (
+    make_all_self_contained)
 from flexible_robot_cosim.orchestrator.ssp_io.package import pack_ssp
 
 from tests.hosts.c_host import SOURCE, run_host, single_config, system_config, wine_path
@@ -48,10 +50,13 @@ STEPS = 1000
 
 
 @pytest.fixture(scope="module")
-def windows_build(tmp_path_factory):
-    """SquareTrajectory, self-contained for Linux and Windows, FMI 2.0 and 3.0."""
+def windows_build(built_fmus, built_fmus3, tmp_path_factory):
+    """SquareTrajectory, self-contained for Linux and Windows, FMI 2.0 and 3.0 (of the run's
+    lean build)."""
     folder = tmp_path_factory.mktemp("windows_build")
-    build_self_contained(folder, ["SquareTrajectory"], ("linux", "windows"))
+    make_all_self_contained({folder / FOLDERS[2]: [built_fmus["SquareTrajectory"]],
+                             folder / FOLDERS[3]: [built_fmus3["SquareTrajectory"]]},
+                            ("linux", "windows"))
     return folder
 
 

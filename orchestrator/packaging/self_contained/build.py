@@ -149,7 +149,7 @@ def make_self_contained(fmu: Path, destination: Path, runtime: PythonRuntime,
         The :func:`runtime_archive` of that interpreter for the FMU's requirements; None for
         an FMU that will be embedded in a container carrying one runtime for all
         (:func:`embedded_twin`).  With ``windows``, the archive holds the Windows runtime
-        too (:func:`combined_archive`).
+        too (:meth:`.WindowsRuntime.add_to`).
     windows : WindowsRuntime, optional
         Also serve x86-64 Windows: pythonfmu's DLL behind a Windows layer of ours that
         starts the Windows runtime (default: Linux only).
@@ -264,16 +264,6 @@ def embedded_twin(fmu: Path, destination: Path, runtime: PythonRuntime) -> Path:
     return target
 
 
-def combined_archive(linux: Path, windows: Path, destination: Path) -> Path:
-    """One zip of both runtime archives' members (each FMU then copies it whole)."""
-    with zipfile.ZipFile(destination, "w", zipfile.ZIP_DEFLATED) as combined:
-        for part in (linux, windows):
-            with zipfile.ZipFile(part) as archive:
-                for item in archive.infolist():
-                    combined.writestr(item, archive.read(item))
-    return destination
-
-
 def make_all_self_contained(fmus_by_folder: dict, platforms=("linux",)) -> list[Path]:
     """The self-contained twins of lean FMUs, with the running interpreter.
 
@@ -309,12 +299,10 @@ def make_all_self_contained(fmus_by_folder: dict, platforms=("linux",)) -> list[
             for fmu in fmus:
                 requirements = requirements_of(fmu)
                 if requirements not in archives:
-                    name = Path(scratch) / f"runtime{len(archives)}"
-                    archive = runtime_archive(runtime, requirements, name.with_suffix(".zip"))
-                    if windows is not None:
-                        archive = combined_archive(
-                            archive, windows.archive(requirements, Path(f"{name}-windows.zip")),
-                            Path(f"{name}-both.zip"))
+                    archive = runtime_archive(runtime, requirements,
+                                              Path(scratch) / f"runtime{len(archives)}.zip")
+                    if windows is not None:  # both runtimes in the one archive each FMU copies
+                        windows.add_to(requirements, archive)
                     archives[requirements] = archive
                 made.append(make_self_contained(fmu, Path(destination), runtime,
                                                 archives[requirements], windows))

@@ -154,11 +154,12 @@ class WindowsRuntime:
                         (site / relative).write_bytes(archive.read(item))
         return destination
 
-    def archive(self, requirements, destination: Path) -> Path:
-        """A zip holding ``resources/python-windows/`` for ``requirements``, and its record."""
+    def add_to(self, requirements, destination: Path) -> Path:
+        """Add ``resources/python-windows/`` for ``requirements``, and its record, to the zip
+        ``destination`` (made if missing: the Linux runtime's archive, usually)."""
         with tempfile.TemporaryDirectory(prefix="runtime_windows_") as scratch:
             folder = self.copy_to(Path(scratch) / "python", requirements)
-            with zipfile.ZipFile(destination, "w", zipfile.ZIP_DEFLATED) as archive:
+            with zipfile.ZipFile(destination, "a", zipfile.ZIP_DEFLATED) as archive:
                 for file in sorted(folder.rglob("*")):
                     if file.is_file():
                         archive.write(file, f"{FOLDER}/{file.relative_to(folder)}")
