@@ -45,15 +45,23 @@ def dispatched_here() -> list[str]:
     return [f for f in _cpu.__cpu_dispatch__ if _cpu.__cpu_features__.get(f)]
 
 
-def _pytest(*arguments, env=None) -> subprocess.CompletedProcess:
+def _pytest(*arguments, files, env=None) -> subprocess.CompletedProcess:
     return subprocess.run([sys.executable, "-m", "pytest", "-m", "numerics", "-q",
-                           "-p", "no:cacheprovider", *arguments, str(ROOT / "tests")],
+                           "-p", "no:cacheprovider", *arguments, *map(str, files)],
                           cwd=ROOT, env=env, capture_output=True, text=True, timeout=1800)
+
+
+def _numerics_files(session) -> list[Path]:
+    """The test files that hold a ``numerics`` test, from this run's own collection (the
+    child collects only these: the whole suite's collection takes 10 s); the whole suite
+    where this run selected none of them (this test run alone)."""
+    return sorted({Path(item.path) for item in session.items
+                   if item.get_closest_marker("numerics")}) or [ROOT / "tests"]
 
 
 @pytest.mark.slow
 def test_the_numerical_tests_pass_at_numpys_baseline_with_elementary_functions_rounded_otherwise(
-        build_dir, clean_room, tmp_path_factory):
+        build_dir, clean_room, tmp_path_factory, request):
     disabled = dispatched_here()
     # the child run takes this run's FMUs and clean room instead of making its own
     env = {**os.environ, "NPY_DISABLE_CPU_FEATURES": " ".join(disabled), ROUND_OTHERWISE: "1",
@@ -62,7 +70,7 @@ def test_the_numerical_tests_pass_at_numpys_baseline_with_elementary_functions_r
     still = subprocess.run([sys.executable, "-c", probe], cwd=ROOT, env=env, capture_output=True,
                            text=True, check=True).stdout.split()
     assert still == [], f"NPY_DISABLE_CPU_FEATURES={' '.join(disabled)} left {still} on"
-    run = _pytest("-rfE", env=env)
+    run = _pytest("-rfE", files=_numerics_files(request.session), env=env)
     assert run.returncode == 0, run.stdout[-20000:] + run.stderr[-5000:]
     # every numerics test ran and passed: none skipped, failed or in error (one collection)
     summary = run.stdout.strip().splitlines()[-1]

@@ -76,7 +76,8 @@ def wine(tmp_path_factory):
     in it); the first start makes the prefix."""
     prefix = tmp_path_factory.mktemp("wine_prefix")
     environment = {"WINEPREFIX": str(prefix), "WINEDEBUG": "-all", "PATH": "/usr/bin:/bin",
-                   "HOME": os.environ.get("HOME", str(prefix))}
+                   "HOME": os.environ.get("HOME", str(prefix)),
+                   "WINEDLLOVERRIDES": "mscoree,mshtml="}  # no .NET or HTML engine wanted
 
     def run(program: Path, *arguments: str):
         return subprocess.run([WINE, str(program), *arguments], capture_output=True,
