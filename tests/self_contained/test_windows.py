@@ -33,7 +33,7 @@ from flexible_robot_cosim.orchestrator.packaging.self_contained.build import (
 from flexible_robot_cosim.orchestrator.ssp_io.package import pack_ssp
 
 from tests.hosts.c_host import SOURCE, run_host, single_config, system_config, wine_path
-from tests.long_forms import long_form_only
+from tests.long_forms import LONG_FORM_ONLY, LONG_FORMS, long_form_only
 
 from .conftest import SSP_NAMES
 
@@ -51,12 +51,13 @@ STEPS = 1000
 
 @pytest.fixture(scope="module")
 def windows_build(built_fmus, built_fmus3, tmp_path_factory):
-    """SquareTrajectory, self-contained for Linux and Windows, FMI 2.0 and 3.0 (of the run's
-    lean build)."""
+    """SquareTrajectory, self-contained for Linux and Windows, FMI 2.0 (and 3.0 in the long
+    form), of the run's lean build."""
     folder = tmp_path_factory.mktemp("windows_build")
-    make_all_self_contained({folder / FOLDERS[2]: [built_fmus["SquareTrajectory"]],
-                             folder / FOLDERS[3]: [built_fmus3["SquareTrajectory"]]},
-                            ("linux", "windows"))
+    lean = {folder / FOLDERS[2]: [built_fmus["SquareTrajectory"]]}
+    if os.environ.get(LONG_FORMS) == "1":
+        lean[folder / FOLDERS[3]] = [built_fmus3["SquareTrajectory"]]
+    make_all_self_contained(lean, ("linux", "windows"))
     return folder
 
 
@@ -108,7 +109,8 @@ def test_a_self_contained_fmu_carries_windows_binaries_and_runtime(windows_build
     assert not any(n.startswith("binaries/darwin64/") for n in names)
 
 
-@VERSIONS
+@pytest.mark.parametrize("version", [2, pytest.param(3, marks=LONG_FORM_ONLY)],
+                         ids=["fmi2", "fmi3"])
 def test_the_windows_binaries_in_a_c_host_under_wine_equal_the_linux_ones(
         windows_build, windows_hosts, c_hosts, wine, tmp_path, version):
     fmu = windows_build / FOLDERS[version] / "SquareTrajectory.fmu"
