@@ -24,7 +24,8 @@ import numpy as np
 from fmpy.fmi1 import FMICallException
 
 from . import journal
-from .driving import Drive, NotApplicable, finite, messages_since, refused, start_value
+from .driving import (Drive, NotApplicable, deterministic, finite, first_different_row,
+                      messages_since, refused, start_value)
 from .instance import INTEGER_TYPES, REAL_TYPES, STATUS_WARNING, open_instance
 
 #: The step of the contract probes' misuse, and the length of their runs.
@@ -32,16 +33,12 @@ MISUSE_AT, RUN_STEPS = 7, 20
 
 
 def _undisturbed(drive, steps, start_values=None):
-    """The outputs of an undisturbed run; ``n/a`` when two such runs differ (an FMU that
-    seeds itself from the clock cannot be compared bit for bit)."""
-    runs = []
-    for _ in range(2):
+    """The outputs of an undisturbed run; ``n/a`` when two such runs differ."""
+    def run_once():
         with open_instance(drive.fmu, "undisturbed") as instance:
             drive.initialize(instance, start_values)
-            runs.append(drive.run(instance, steps))
-    if not np.array_equal(*runs, equal_nan=True):
-        raise NotApplicable("two undisturbed runs differ: the FMU is not deterministic")
-    return runs[0]
+            return drive.run(instance, steps)
+    return deterministic(run_once)
 
 
 def _assert_unchanged(rows, expected, what, instance=None) -> str:
@@ -49,9 +46,8 @@ def _assert_unchanged(rows, expected, what, instance=None) -> str:
     Error, leave them (the standard allows nothing but reset, restore or free) and say so."""
     if instance is not None and instance.returned_error():
         return "; the run after the refusals not compared (the FMU returned Error)"
-    same = (rows == expected) | (np.isnan(rows) & np.isnan(expected))
-    assert same.all(), (f"the run changed after {what}: first different row "
-                        f"{int(np.argmin(same.all(axis=1)))}")
+    row = first_different_row(rows, expected)
+    assert row is None, f"the run changed after {what}: first different row {row}"
     return ""
 
 

@@ -132,6 +132,22 @@ def messages_since(instance, count, minimum_status=STATUS_ERROR) -> str:
     return "\n".join(m for status, _, m in instance.log[count:] if status >= minimum_status)
 
 
+def deterministic(run_once):
+    """The rows ``run_once()`` gives, run twice; ``n/a`` (NotApplicable) when the two differ
+    (an FMU that seeds itself from the clock cannot be compared bit for bit)."""
+    first, second = run_once(), run_once()
+    if not np.array_equal(first, second, equal_nan=True):
+        raise NotApplicable("two undisturbed runs differ: the FMU is not deterministic")
+    return first
+
+
+def first_different_row(rows, expected) -> int | None:
+    """The first row in which ``rows`` and ``expected`` differ, bit for bit (NaN equal to
+    NaN); None where they are the same."""
+    same = ((rows == expected) | (np.isnan(rows) & np.isnan(expected))).all(axis=1)
+    return None if same.all() else int(np.argmin(same))
+
+
 def finite(values) -> bool:
     """Whether every value is a finite number."""
     return all(math.isfinite(float(v)) for v in values)

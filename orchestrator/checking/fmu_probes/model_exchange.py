@@ -24,7 +24,7 @@ import numpy as np
 from fmpy.fmi1 import FMICallException
 
 from . import journal
-from .driving import Drive, NotApplicable, refused
+from .driving import Drive, NotApplicable, deterministic, first_different_row, refused
 from .instance import STATUS_WARNING, open_instance
 from .solver import Model, rk4, run, start
 
@@ -190,14 +190,11 @@ def derivatives(spec):
 
 def _undisturbed(drive, steps):
     """The rows of an undisturbed run; ``n/a`` when two such runs differ."""
-    runs = []
-    for _ in range(2):
+    def run_once():
         with _opened(drive, "undisturbed") as instance:
             model, outcome = _started(instance, drive)
-            runs.append(run(model, drive, steps, outcome).rows)
-    if not np.array_equal(*runs, equal_nan=True):
-        raise NotApplicable("two undisturbed runs differ: the FMU is not deterministic")
-    return runs[0]
+            return run(model, drive, steps, outcome).rows
+    return deterministic(run_once)
 
 
 def events(spec):
@@ -212,10 +209,9 @@ def events(spec):
         assert np.all(np.isfinite(indicators)), f"event indicators {indicators.tolist()}"
         done = run(model, drive, RUN_STEPS, outcome, events_at=SPURIOUS_EVENTS)
     assert not done.terminated, "the FMU asked to terminate after an event nothing caused"
-    same = (done.rows == expected) | (np.isnan(done.rows) & np.isnan(expected))
-    assert same.all(), (f"an event nothing caused changed the run: first different row "
-                        f"{int(np.argmin(same.all(axis=1)))} (events at steps "
-                        f"{SPURIOUS_EVENTS})")
+    row = first_different_row(done.rows, expected)
+    assert row is None, (f"an event nothing caused changed the run: first different row "
+                         f"{row} (events at steps {SPURIOUS_EVENTS})")
     return {"detail": f"initial event in {outcome.iterations} iteration(s); "
                       f"{model.indicators_count} indicators finite; events at steps "
                       f"{', '.join(map(str, SPURIOUS_EVENTS))} change nothing"}
@@ -291,9 +287,9 @@ def misuse(spec):
                 instance.slave.reset()
         model, outcome = _started(instance, drive)
         rows = run(model, drive, RUN_STEPS // 5, outcome).rows
-    same = (rows == expected) | (np.isnan(rows) & np.isnan(expected))
-    assert same.all(), (f"after the refusals and a reset the run differs from a fresh "
-                        f"instance's: first different row {int(np.argmin(same.all(axis=1)))}")
+    row = first_different_row(rows, expected)
+    assert row is None, (f"after the refusals and a reset the run differs from a fresh "
+                         f"instance's: first different row {row}")
     return {"detail": f"{count} misuses in 4 states refused, each with a message; then reset, "
                       f"a run as a fresh one's"}
 
