@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+import hashlib
 from pathlib import Path
 import shutil
 import subprocess
@@ -68,7 +69,10 @@ def _compile(system: System, arguments, what: str) -> None:
 
 def compile_layer(fmi_version: int, model_identifier: str, folder: Path, runtime=None,
                   system: str = "linux") -> Path:
-    """Compile the layer of one FMU into ``folder/<model_identifier>.so`` (``.dll``).
+    """Write the layer of one FMU to ``folder/<model_identifier>.so`` (``.dll``).
+
+    The binary is the same for every model identifier (it takes its name from its own file):
+    it is compiled once per FMI version, runtime and system in a process, and copied.
 
     Parameters
     ----------
@@ -90,11 +94,36 @@ def compile_layer(fmi_version: int, model_identifier: str, folder: Path, runtime
         The binary.
     """
     target = SYSTEMS[system]
-    (folder / "forwarders.inc").write_text(forwarders_source(fmi_version), encoding="utf-8")
     output = folder / f"{model_identifier}{target.suffix}"
-    defines = {"FMI_VERSION": str(fmi_version), "PLATFORM": f'"{target.platforms[fmi_version]}"',
-               "MODEL_IDENTIFIER": f'"{model_identifier}"',
-               "ORIGINAL_BINARY": f'"{original_binary(model_identifier, system)}"'}
+    output.write_bytes(_compiled(("layer", fmi_version, runtime, system, _sources_digest()),
+                                 lambda scratch: _compile_layer(fmi_version, scratch, runtime,
+                                                                target)))
+    return output
+
+
+#: Binaries compiled in this process, by what they were compiled of.
+_COMPILED: dict = {}
+
+
+def _compiled(key, compile_into) -> bytes:
+    if key not in _COMPILED:
+        with tempfile.TemporaryDirectory(prefix="layer_") as scratch:
+            _COMPILED[key] = compile_into(Path(scratch)).read_bytes()
+    return _COMPILED[key]
+
+
+def _sources_digest() -> str:
+    """A digest of the layer's sources (a binary compiled of other sources is not reused)."""
+    digest = hashlib.sha256()
+    for source in sorted(SOURCES.glob("*.[ch]")) + [Path(__file__).with_name("forwarders.py")]:
+        digest.update(source.read_bytes())
+    return digest.hexdigest()
+
+
+def _compile_layer(fmi_version: int, folder: Path, runtime, target: System) -> Path:
+    (folder / "forwarders.inc").write_text(forwarders_source(fmi_version), encoding="utf-8")
+    output = folder / f"layer{target.suffix}"
+    defines = {"FMI_VERSION": str(fmi_version), "PLATFORM": f'"{target.platforms[fmi_version]}"'}
     sources, includes = [SOURCES / "layer.c"], []
     if runtime is not None:
         start, runtime_defines, includes = runtime.layer_start()
@@ -102,12 +131,19 @@ def compile_layer(fmi_version: int, model_identifier: str, folder: Path, runtime
         sources.append(SOURCES / start)
     _compile(target, [*(f"-D{k}={v}" for k, v in defines.items()), *includes, f"-I{HEADERS}",
                       f"-I{folder}", f"-I{SOURCES}", "-o", str(output), *map(str, sources)],
-             f"the native layer of {model_identifier}")
+             f"the native layer ({target.name}, FMI {fmi_version}.0)")
     return output
 
 
 def compile_rendezvous(folder: Path, system: str = "linux") -> Path:
-    """Compile the rendezvous library (the same for every FMU) into ``folder``."""
+    """Write the rendezvous library (the same for every FMU; compiled once) into ``folder``."""
+    output = folder / RENDEZVOUS_FILES[system]
+    output.write_bytes(_compiled(("rendezvous", system, _sources_digest()),
+                                 lambda scratch: _compile_rendezvous(scratch, system)))
+    return output
+
+
+def _compile_rendezvous(folder: Path, system: str) -> Path:
     output = folder / RENDEZVOUS_FILES[system]
     soname = [f"-Wl,-soname,{RENDEZVOUS_SONAME}"] if system == "linux" else []
     _compile(SYSTEMS[system], [*soname, f"-I{SOURCES}", "-o", str(output),

@@ -1,6 +1,6 @@
 /* The native layer of our FMUs: the FMU's binary, in front of pythonfmu's.
  *
- * pythonfmu's binary (renamed ORIGINAL_BINARY beside this one) runs the model in the Python
+ * pythonfmu's binary (renamed <modelIdentifier>_pythonfmu beside this one) runs the model in the Python
  * of the process that loads it.  This layer loads it and passes every FMI call on to it
  * (forwarders.inc, generated from the FMI headers), and around the instantiation does what
  * pythonfmu's binary does not do for real hosts:
@@ -44,9 +44,11 @@
  * embeddable CPython, and resource_folder also decodes Windows' forms (file:///C:/..,
  * file://D:\.., backslashes).
  *
- * Compiled by native_layer/build.py with FMI_VERSION, PLATFORM, MODEL_IDENTIFIER and
- * ORIGINAL_BINARY defined, and for a self-contained FMU BUNDLED_PYTHON with RUNTIME_FOLDER
- * (under resources/), PYTHON_LIBRARY (its path in that folder) and PYTHON_VERSION.
+ * Compiled by native_layer/build.py with FMI_VERSION and PLATFORM defined, and for a
+ * self-contained FMU BUNDLED_PYTHON with RUNTIME_FOLDER (under resources/), PYTHON_LIBRARY
+ * (its path in that folder) and PYTHON_VERSION.  The binary is the same for every FMU of a
+ * kind: it is named <modelIdentifier> as FMI requires, and takes that name, for its messages
+ * and for pythonfmu's binary beside it (<modelIdentifier>_pythonfmu), from its own file.
  */
 #define _GNU_SOURCE
 #include <ctype.h>
@@ -76,6 +78,8 @@ int start_bundled_python(library python, const char *home, char *failure, size_t
 #define PY_FILE_INPUT 257 /* Py_file_input */
 
 static char root[PATH_MAX];         /* the FMU's folder, above binaries/PLATFORM/ */
+static char binaries[PATH_MAX];     /* root/binaries/PLATFORM, this library's folder */
+static char identifier[256] = "FMU"; /* the model identifier: this library's file name */
 static struct rendezvous *meeting;  /* the process's; NULL where its library is missing */
 static char meeting_failure[MESSAGE_SIZE];
 static struct python_api *py;       /* meeting->api once Python is found */
@@ -88,15 +92,21 @@ static __thread int thread_kept;
 
 static void resolve(library original);
 
-#define SAY(buffer, ...) snprintf(buffer, MESSAGE_SIZE, MODEL_IDENTIFIER KIND ": " __VA_ARGS__)
+#define SAY(buffer, format, ...) \
+    snprintf(buffer, MESSAGE_SIZE, "%s" KIND ": " format, identifier, ##__VA_ARGS__)
 
-/* The folder this library was loaded from (ROOT/binaries/PLATFORM), into folder. */
+/* The folder this library was loaded from (ROOT/binaries/PLATFORM), into folder, and its
+ * file name without the suffix (the model identifier) into identifier. */
 static int own_folder(char *folder)
 {
     if (!library_path_of((const void *)&own_folder, folder)) return 0;
     char *slash = strrchr(folder, '/');
     if (slash == NULL) return 0;
     *slash = '\0';
+    size_t length = strlen(slash + 1), suffix = strlen(LIBRARY_SUFFIX);
+    if (length > suffix && length - suffix < sizeof identifier
+            && strcmp(slash + 1 + length - suffix, LIBRARY_SUFFIX) == 0)
+        snprintf(identifier, sizeof identifier, "%.*s", (int)(length - suffix), slash + 1);
     return 1;
 }
 
@@ -108,6 +118,7 @@ __attribute__((constructor)) static void meet(void)
         SAY(meeting_failure, "cannot find the folder it was loaded from");
         return;
     }
+    snprintf(binaries, sizeof binaries, "%s", folder);
     snprintf(root, sizeof root, "%s", folder);
     for (int level = 0; level < 2; level++) {
         char *slash = strrchr(root, '/');
@@ -399,8 +410,8 @@ static int bring_up(char *failure)
         return 0;
     }
     if (!find_python(failure)) return 0;
-    char binary[PATH_MAX + 64];
-    snprintf(binary, sizeof binary, "%s/binaries/" PLATFORM "/" ORIGINAL_BINARY, root);
+    char binary[PATH_MAX + 320];
+    snprintf(binary, sizeof binary, "%s/%s_pythonfmu" LIBRARY_SUFFIX, binaries, identifier);
     char why[MESSAGE_SIZE];
     library original = library_load(binary, why, sizeof why);
     if (original == NULL) {
@@ -559,8 +570,8 @@ static void forget(void *handle)
 static void missing(void *handle, const char *name)
 {
     char message[256];
-    snprintf(message, sizeof message, MODEL_IDENTIFIER ": %s is not implemented (pythonfmu's "
-             "binary has no such function)", name);
+    snprintf(message, sizeof message, "%s: %s is not implemented (pythonfmu's binary has no "
+             "such function)", identifier, name);
     plain_lock_take(&instances_lock);
     for (struct instance *entry = instances; entry != NULL; entry = entry->next)
         if (entry->handle == handle && entry->logger != NULL) {

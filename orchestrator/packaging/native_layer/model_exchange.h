@@ -59,8 +59,8 @@ static int mode_allows(void *handle, int allowed, const char *name)
     struct instance *entry = tracked(handle);
     if (entry != NULL && !(entry->mode & allowed)) {
         char message[256];
-        snprintf(message, sizeof message, MODEL_IDENTIFIER ": %s is not allowed in %s "
-                 "(FMI 3.0 Model Exchange)", name, mode_name(entry->mode));
+        snprintf(message, sizeof message, "%s: %s is not allowed in %s "
+                 "(FMI 3.0 Model Exchange)", identifier, name, mode_name(entry->mode));
         refuse(entry, message);
         ok = 0;
     }
@@ -79,12 +79,12 @@ static int size_matches(void *handle, int what, size_t size, const void *array, 
         const char *counted = what == COUNT_STATES ? "continuous states" : "event indicators";
         char message[256];
         if (size != expected) {
-            snprintf(message, sizeof message, MODEL_IDENTIFIER ": %s for %zu %s: the model has "
-                     "%zu", name, size, counted, expected);
+            snprintf(message, sizeof message, "%s: %s for %zu %s: the model has "
+                     "%zu", identifier, name, size, counted, expected);
             ok = 0;
         } else if (size > 0 && array == NULL) {
-            snprintf(message, sizeof message, MODEL_IDENTIFIER ": %s with a NULL array of "
-                     "%zu %s", name, size, counted);
+            snprintf(message, sizeof message, "%s: %s with a NULL array of "
+                     "%zu %s", identifier, name, size, counted);
             ok = 0;
         }
         if (!ok) refuse(entry, message);
@@ -101,8 +101,8 @@ static int time_finite(void *handle, double time, const char *name)
     struct instance *entry = tracked(handle);
     if (entry != NULL && !isfinite(time)) {
         char message[256];
-        snprintf(message, sizeof message, MODEL_IDENTIFIER ": %s with time = %g: not a finite "
-                 "number", name, time);
+        snprintf(message, sizeof message, "%s: %s with time = %g: not a finite "
+                 "number", identifier, name, time);
         refuse(entry, message);
         ok = 0;
     }
