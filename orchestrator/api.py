@@ -13,6 +13,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from .errors import ConfigurationError
+from .packaging import PLATFORMS
 
 DEFAULT_BUILD_DIR = Path("build")
 #: The SSP package of each FMI version, in ``build_dir/ssp/``.
@@ -26,7 +27,7 @@ def fmu_folder(build_dir: Path, fmi_version: int) -> Path:
 
 
 def build(build_dir: str | Path = DEFAULT_BUILD_DIR, models=None,
-          self_contained: bool = False, platforms=("linux",)) -> list[Path]:
+          self_contained: bool = False, platforms=PLATFORMS) -> list[Path]:
     """Build the FMUs in FMI 2.0 and 3.0 and, when all are built, the two SSP packages.
 
     Parameters
@@ -40,7 +41,7 @@ def build(build_dir: str | Path = DEFAULT_BUILD_DIR, models=None,
         FMUs that bring their own Python, for FMI tools with nothing installed.
     platforms : sequence of str
         The platforms the self-contained FMUs serve: ``"linux"``, and ``"windows"`` too
-        (the Windows runtime from PyPI, cached; needs mingw-w64).
+        (the Windows runtime from PyPI, cached; needs mingw-w64) (default: both).
 
     Returns
     -------

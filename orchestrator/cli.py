@@ -12,6 +12,7 @@ import traceback
 from .api import DEFAULT_BUILD_DIR, fmu_folder, scenarios
 from .checking import HANG_TIMEOUT
 from .errors import ConfigurationError, CosimError, OpenInputsWarning, StandaloneRunError
+from .packaging import PLATFORMS
 from .packaging.fmu_build import FMI_VERSIONS, FMU_SOURCES
 
 # Each command imports what it needs when it runs (fmpy, numpy, matplotlib, scipy and dask
@@ -401,7 +402,7 @@ def make_parser() -> argparse.ArgumentParser:
 
 def _platforms(text: str) -> tuple[str, ...]:
     chosen = tuple(p.strip() for p in text.split(",") if p.strip())
-    unknown = [p for p in chosen if p not in ("linux", "windows")]
+    unknown = [p for p in chosen if p not in PLATFORMS]
     if unknown or "linux" not in chosen:
         raise argparse.ArgumentTypeError(
             f"{text!r}: a comma-separated list of linux and windows, with linux")
@@ -410,11 +411,12 @@ def _platforms(text: str) -> tuple[str, ...]:
 
 def add_platforms_option(parser) -> None:
     """``--platforms``, of the self-contained FMUs."""
-    parser.add_argument("--platforms", type=_platforms, default=("linux",), metavar="LIST",
+    parser.add_argument("--platforms", type=_platforms, default=PLATFORMS, metavar="LIST",
                         help="with --self-contained: the platforms each FMU serves, "
-                             "'linux' or 'linux,windows' (Windows: the embeddable CPython and "
+                             "'linux,windows' or 'linux' (Windows: the embeddable CPython and "
                              "Windows wheels from PyPI, cached in ~/.cache/flexible-robot-cosim; "
-                             "needs mingw-w64, Debian's gcc-mingw-w64-x86-64) (default: linux)")
+                             "needs mingw-w64, Debian's gcc-mingw-w64-x86-64) "
+                             "(default: linux,windows)")
 
 
 def main(argv=None) -> int:

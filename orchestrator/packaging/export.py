@@ -17,6 +17,7 @@ import zipfile
 from pathlib import Path
 
 from .fmu_build import FMU_SOURCES
+from . import PLATFORMS
 from .system_fmu import OUTPUTS, build_system_fmu
 from ..ssp_io.package import SOURCE_FOLDER
 
@@ -39,7 +40,7 @@ PACKAGES = {2: ("FlexibleRobot.ssp", "fmus"), 3: ("FlexibleRobot-fmi3.ssp", "fmu
 
 
 def export(build_dir: Path, destination: Path, versions=(2, 3),
-           self_contained: bool = False, platforms=("linux",)) -> list[Path]:
+           self_contained: bool = False, platforms=PLATFORMS) -> list[Path]:
     """Copy the built FMUs and SSP packages of ``versions``, and the parameter sets, into
     ``destination`` and write its README.
 
@@ -57,8 +58,8 @@ def export(build_dir: Path, destination: Path, versions=(2, 3),
         runtime for its four FMUs.  A build of self-contained FMUs is exported as such
         either way.
     platforms : sequence of str
-        The platforms the self-contained FMUs made here serve (``"linux"``, ``"windows"``);
-        the system FMU's embedded FMUs serve Linux only.
+        The platforms the self-contained FMUs made here serve (``"linux"``, ``"windows"``;
+        default: both), and so the system FMU.
 
     Raises
     ------

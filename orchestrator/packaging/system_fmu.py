@@ -84,7 +84,9 @@ def build_system_fmu(package: Path, destination: Path, self_contained: bool = Fa
         Embed self-contained FMUs without runtimes of their own and carry one runtime, for
         all their requirements, in the container's ``resources/python`` (each embedded FMU
         finds it there): the system FMU then needs no Python either, at the size of one
-        runtime.
+        runtime.  Where the package's FMUs serve Windows too, so does the system FMU
+        (fmucontainer's ``win64`` container, the Windows runtime in
+        ``resources/python-windows``).
 
     Raises
     ------
@@ -95,7 +97,7 @@ def build_system_fmu(package: Path, destination: Path, self_contained: bool = Fa
         staging = Path(staging_name)
         description = container_description(package, staging)
         if self_contained:
-            requirements = _embed_self_contained(staging)
+            requirements, windows = _embed_self_contained(staging)
         tool = Path(sys.executable).parent / "fmucontainer"
         result = subprocess.run([str(tool), "-container", f"{description.name}:0.001",
                                  "-sequential", "-auto-parameter", "-no-auto-output",
@@ -106,35 +108,45 @@ def build_system_fmu(package: Path, destination: Path, self_contained: bool = Fa
             raise RuntimeError(f"fmucontainer failed:\n{result.stdout}\n{result.stderr}")
         destination.mkdir(parents=True, exist_ok=True)
         if self_contained:
-            return _with_one_runtime(built, requirements, destination / built.name)
+            return _with_one_runtime(built, requirements, windows, destination / built.name)
         return Path(shutil.copy2(built, destination / built.name))
 
 
-def _embed_self_contained(staging: Path) -> list[str]:
+def _embed_self_contained(staging: Path) -> tuple[list[str], bool]:
     """Replace each ``staging/<component>.fmu`` by its self-contained twin without a runtime;
-    return the union of their requirements."""
+    return the union of their requirements, and whether they all serve Windows."""
     from .self_contained.build import embedded_twin, requirements_of
     from .self_contained.runtime import PythonRuntime
     runtime = PythonRuntime.of_this_interpreter()
-    requirements = set()
+    requirements, windows = set(), True
     for fmu in sorted(staging.glob("*.fmu")):
         requirements.update(requirements_of(fmu))
+        with zipfile.ZipFile(fmu) as archive:
+            windows &= any(n.startswith("binaries/win64/") and n.endswith("_pythonfmu.dll")
+                           for n in archive.namelist())
         twin = embedded_twin(fmu, staging / "embedded", runtime)
         shutil.move(twin, fmu)
-    return sorted(requirements)
+    return sorted(requirements), windows
 
 
-def _with_one_runtime(container: Path, requirements, target: Path) -> Path:
-    """``container`` with one runtime for ``requirements`` in its ``resources/python`` and
-    ``needsExecutionTool="false"``, written to ``target``."""
+def _with_one_runtime(container: Path, requirements, windows: bool, target: Path) -> Path:
+    """``container`` with one runtime for ``requirements`` in its ``resources/python`` (and
+    with ``windows``, the Windows one in ``resources/python-windows``) and
+    ``needsExecutionTool="false"``, written to ``target``; without ``windows``, the
+    container's Windows binaries are left out (its FMUs have none to run)."""
     from lxml import etree
 
     from .self_contained.build import runtime_archive
     from .self_contained.runtime import PythonRuntime
+    from .self_contained.windows_runtime import WindowsRuntime
     runtime_archive(PythonRuntime.of_this_interpreter(), requirements, target)
+    if windows:
+        WindowsRuntime.in_cache().add_to(requirements, target)
     with zipfile.ZipFile(container) as source, zipfile.ZipFile(target, "a",
                                                                 zipfile.ZIP_DEFLATED) as out:
         for item in source.infolist():
+            if not windows and item.filename.startswith(("binaries/win64/", "binaries/win32/")):
+                continue
             data = source.read(item)
             if item.filename == "modelDescription.xml":
                 description = etree.fromstring(data)

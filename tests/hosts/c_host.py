@@ -36,13 +36,23 @@ def compile_host(folder: Path, fmi_version: int = 2, source: Path = SOURCE) -> P
     return executable
 
 
+#: How a Windows importer writes an FMI 2.0 ``fmuResourceLocation`` (the FMU unpacked in
+#: ``Z:\a b\``): ``uri`` ``file:///Z:/a%20b/resources`` (RFC 8089, as FMPy and the FMI
+#: Library do), ``file-slash`` ``file:/Z:/a%20b/resources`` (no authority, as Java's
+#: ``File.toURI`` does), ``raw-backslash`` ``file:///Z:\a b\resources`` (a path glued to the
+#: scheme, as some tools do).
+RESOURCE_FORMS = ("uri", "file-slash", "raw-backslash")
+
+
 class Loaded:
     """An FMU extracted into a new folder under ``folder`` (the caller's, so that it goes
     with it: a self-contained FMU unpacks to 100 MB) and what the host needs of its model
-    description."""
+    description (``resource_form``: of the Windows ``fmuResourceLocation``, see
+    :data:`RESOURCE_FORMS`)."""
 
-    def __init__(self, fmu: Path, instance: str, folder: Path, system: str = "linux"):
-        self.instance, self.system = instance, system
+    def __init__(self, fmu: Path, instance: str, folder: Path, system: str = "linux",
+                 resource_form: str = "uri"):
+        self.instance, self.system, self.resource_form = instance, system, resource_form
         self.description = fmpy.read_model_description(str(fmu))
         folder.mkdir(parents=True, exist_ok=True)
         self.folder = Path(fmpy.extract(str(fmu), tempfile.mkdtemp(prefix=f"{instance}_",
@@ -65,9 +75,15 @@ class Loaded:
         if self.system == "windows":
             binary, resources = wine_path(binary), PureWindowsPath(wine_path(resources))
         if three:  # a platform tuple, a resource path
-            return (f"fmu {binary} {self.instance} {self.description.instantiationToken} "
-                    f"{resources}{'/' if self.system == 'linux' else chr(92)}")
-        return (f"fmu {binary} {self.instance} {self.description.guid} {resources.as_uri()}")
+            location = f"{resources}{'/' if self.system == 'linux' else chr(92)}"
+        elif self.system == "linux" or self.resource_form == "uri":
+            location = resources.as_uri()
+        elif self.resource_form == "file-slash":
+            location = "file:/" + resources.as_uri()[len("file:///"):]
+        else:
+            location = f"file:///{resources}"
+        token = self.description.instantiationToken if three else self.description.guid
+        return "\t".join(["fmu", str(binary), self.instance, token, location])
 
     def parameter_lines(self, index: int, values: dict) -> list[str]:
         lines = []
@@ -112,9 +128,10 @@ def system_config(package: Path, scenario_id: str, folder: Path, stop_time: floa
 
 
 def single_config(fmu: Path, folder: Path, start_values: dict, inputs: dict,
-                  steps: int, step: float = 1e-3, system: str = "linux") -> tuple[Path, list[str]]:
+                  steps: int, step: float = 1e-3, system: str = "linux",
+                  resource_form: str = "uri") -> tuple[Path, list[str]]:
     """One FMU alone, its inputs held at ``inputs``."""
-    loaded = Loaded(fmu, "alone", folder / "unpacked", system)
+    loaded = Loaded(fmu, "alone", folder / "unpacked", system, resource_form)
     lines = [loaded.declaration(), *loaded.parameter_lines(0, {**start_values, **inputs}),
              *loaded.variable_lines(0), f"run 0.0 {step!r} {steps}"]
     config = folder / "alone.cfg"

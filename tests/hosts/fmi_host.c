@@ -2,14 +2,17 @@
  * compiled with -DFMI_VERSION=3.
  *
  * It declares the few FMI types it needs itself, loads each FMU's binary with dlopen (on
- * Windows, cross-compiled with mingw-w64: LoadLibraryA with no flags, as the FMI Library does) and
+ * Windows, cross-compiled with mingw-w64: LoadLibraryW with no flags, as the FMI Library does;
+ * FMI_HOST_LOADER=search: LoadLibraryExW with LOAD_LIBRARY_SEARCH_DEFAULT_DIRS, as a host
+ * that hardens its DLL search does; FMI_HOST_LOADER=dll-directory:FOLDER: SetDllDirectoryW to
+ * FOLDER first, as fmi4c does) and
  * drives the FMUs the way the project's master does in Jacobi mode: instantiate, set up,
  * set parameters, enter initialisation, exchange outputs to inputs until nothing changes,
  * exit initialisation, then at t_k = t0 + k h: read every output, record, set every input
  * from its source, step every FMU.  Everything it knows comes from a configuration file the
  * test writes from the model descriptions and the SSD:
  *
- *   fmu <binary> <instance> <guid> <resource-uri>
+ *   fmu <binary> <instance> <guid> <resource-uri>    (separated by tabs; UTF-8 paths)
  *   real|integer|boolean <fmu> <vr> <value>       a parameter, set before initialisation
  *   input <fmu> <vr>                              the FMU's inputs, in order
  *   output <fmu> <vr>                             the FMU's Real outputs, in order
@@ -22,10 +25,28 @@
  * FMI functions, and exits after freeing every instance.  Exit codes: 0 done, 1 a failed
  * call, 2 bad usage.
  */
+#include <stdarg.h>
 #include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
 #ifdef _WIN32 /* cross-compiled with mingw-w64: loads an FMU as the FMI Library does */
 #include <windows.h>
-#define dlopen(path, flags) ((void *)LoadLibraryA(path))
+#define RTLD_NOW 0
+#define RTLD_LOCAL 0
+static void *dlopen(const char *path, int flags)
+{
+    (void)flags;
+    wchar_t wide[2048], folder[2048];
+    if (!MultiByteToWideChar(CP_UTF8, 0, path, -1, wide, 2048)) return NULL;
+    const char *loader = getenv("FMI_HOST_LOADER");
+    if (loader != NULL && strcmp(loader, "search") == 0)
+        return (void *)LoadLibraryExW(wide, NULL, LOAD_LIBRARY_SEARCH_DEFAULT_DIRS);
+    if (loader != NULL && strncmp(loader, "dll-directory:", 14) == 0) {
+        if (!MultiByteToWideChar(CP_UTF8, 0, loader + 14, -1, folder, 2048)
+                || !SetDllDirectoryW(folder)) return NULL;
+    }
+    return (void *)LoadLibraryW(wide);
+}
 #define dlsym(library, name) ((void *)GetProcAddress((HMODULE)(library), name))
 static const char *dlerror(void)
 {
@@ -36,9 +57,6 @@ static const char *dlerror(void)
 #else
 #include <dlfcn.h>
 #endif
-#include <stdarg.h>
-#include <stdlib.h>
-#include <string.h>
 #include <time.h>
 
 #include "fmi_types.h"
@@ -130,8 +148,8 @@ int main(int argc, char **argv) {
     while (fscanf(config, "%31s", kind) == 1) {
         if (!strcmp(kind, "fmu")) {
             Fmu *f = &fmus[n_fmus++];
-            if (fscanf(config, "%1023s %127s %127s %1023s", f->binary, f->instance, f->guid,
-                       f->resources) != 4) return 2;
+            if (fscanf(config, "\t%1023[^\t]\t%127[^\t]\t%127[^\t]\t%1023[^\n]", f->binary,
+                       f->instance, f->guid, f->resources) != 4) return 2;
             f->library = dlopen(f->binary, RTLD_NOW | RTLD_LOCAL);
             if (!f->library) { fprintf(stderr, "dlopen: %s\n", dlerror()); return 1; }
             f->do_step = (DoStep)symbol(f, F("DoStep"));

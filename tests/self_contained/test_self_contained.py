@@ -281,12 +281,10 @@ def test_our_master_through_the_self_contained_package_writes_the_lean_ones_byte
 
 
 def test_the_export_of_a_self_contained_build_needs_nothing_and_its_system_fmu_one_runtime(
-        self_contained_dir, c_hosts, tmp_path):
+        self_contained_export, c_hosts, tmp_path):
     """The system FMU embeds the four FMUs without runtimes and carries one for all; in the
     C host with nothing set it equals the same FMU in fmpy."""
-    from flexible_robot_cosim.orchestrator.packaging.export import export
-    destination = tmp_path / "export"
-    export(self_contained_dir, destination)
+    destination = self_contained_export
     readme = (destination / "README.md").read_text(encoding="utf-8")
     assert "nothing to set" in readme and "LD_PRELOAD=" not in readme
     assert "cannot load the bundled Python library" in readme

@@ -486,6 +486,18 @@ static int resource_folder(const char *given, char *folder, char *failure)
     return 1;
 }
 
+/* folder, in the form pythonfmu's binary can open (after this layer's own use of it). */
+static int handed_folder(char *folder, char *failure)
+{
+    char given[PATH_MAX];
+    snprintf(given, sizeof given, "%s", folder);
+    if (ascii_form(folder)) return 1;
+    SAY(failure, "its resources folder %s has letters outside ASCII and no short (8.3) name; "
+        "pythonfmu's binary opens files by ANSI paths and cannot read it: unpack the FMU "
+        "into a folder with an ASCII name", given);
+    return 0;
+}
+
 /* Import the FMU's entry module (resources/slavemodule.txt) before pythonfmu does (see the
  * top).  The module stays imported; pythonfmu finds it in sys.modules. */
 static int entry_importable(const char *resources, char *failure)
@@ -622,7 +634,8 @@ static void missing(void *handle, const char *name)
     char failure[MESSAGE_SIZE], folder[PATH_MAX], handed[PATH_MAX + 8]; \
     if (meeting != NULL) meeting_lock(&meeting->lock); \
     int ok = bring_up(failure) && resource_folder(given, folder, failure) \
-             && (!running_now() || entry_importable(folder, failure)); \
+             && (!running_now() || entry_importable(folder, failure)) \
+             && handed_folder(folder, failure); \
     if (ok && real_##function == NULL) { \
         SAY(failure, "pythonfmu's binary has no " #function); \
         ok = 0; \

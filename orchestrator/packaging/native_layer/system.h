@@ -124,6 +124,26 @@ static inline int library_path_of(const void *address, char *path)
     return 1;
 }
 
+/* path, where it has letters outside ASCII, by its short (8.3) name, '/'-separated (pythonfmu's
+ * Windows binaries open files by narrow paths, in the ANSI code page); 0 if that has such
+ * letters too (no short names on its volume). */
+static inline int ascii_form(char *path)
+{
+    int plain = 1;
+    for (const char *c = path; *c; c++)
+        if ((unsigned char)*c >= 0x80) plain = 0;
+    if (plain) return 1;
+    wchar_t wide[2 * PATH_MAX], shortened[2 * PATH_MAX];
+    if (!widened(path, wide, 2 * PATH_MAX)) return 0;
+    DWORD length = GetShortPathNameW(wide, shortened, 2 * PATH_MAX);
+    if (length == 0 || length >= PATH_MAX) return 0;
+    for (DWORD i = 0; i < length; i++)
+        if (shortened[i] >= 0x80) return 0;
+    for (DWORD i = 0; i <= length; i++)
+        path[i] = shortened[i] == L'\\' ? '/' : (char)shortened[i];
+    return 1;
+}
+
 static inline int file_readable(const char *path)
 {
     wchar_t wide[2 * PATH_MAX];
@@ -211,6 +231,13 @@ static inline int library_path_of(const void *address, char *path)
 static inline int file_readable(const char *path)
 {
     return access(path, R_OK) == 0;
+}
+
+/* Nothing to do: pythonfmu's Linux binaries open any path's bytes. */
+static inline int ascii_form(char *path)
+{
+    (void)path;
+    return 1;
 }
 
 static inline FILE *file_open(const char *path)

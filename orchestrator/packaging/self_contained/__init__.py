@@ -1,5 +1,5 @@
-"""Self-contained FMUs: x86-64 Linux (and, built with ``--platforms linux,windows``, Windows)
-FMUs that bring the Python they need.
+"""Self-contained FMUs: x86-64 Linux and Windows FMUs (one file serves both; ``--platforms
+linux`` for Linux alone) that bring the Python they need.
 
 A lean FMU of ``cosim build`` runs its model in the importer's Python, so a C or C++ tool
 has to be pointed at one (``LD_PRELOAD``, ``PYTHONHOME``, ``PYTHONPATH``).  A self-contained
@@ -17,11 +17,12 @@ from __future__ import annotations
 from pathlib import Path
 import tempfile
 
+from .. import PLATFORMS
 from ..fmu_build import FMI_VERSIONS, build_all
 from .build import make_all_self_contained
 
 
-def build_self_contained(build_dir: Path, models=None, platforms=("linux",)) -> list[Path]:
+def build_self_contained(build_dir: Path, models=None, platforms=PLATFORMS) -> list[Path]:
     """Build the FMUs as :func:`~..fmu_build.build_all` does, both FMI versions, and write
     their self-contained twins, for ``platforms`` (:func:`.build.make_all_self_contained`), to
     ``build_dir/fmus`` and ``build_dir/fmus3``."""

@@ -17,15 +17,12 @@ import zipfile
 
 from lxml import etree
 
+from .. import PLATFORMS as SYSTEMS
 from ..native_layer.build import (LINUX_PLATFORMS as PLATFORMS, WINDOWS_PLATFORMS as WINDOWS,
                                   RENDEZVOUS_FILE, RENDEZVOUS_FILES, compile_layer,
                                   compile_rendezvous, model_identifiers, original_binary)
 from .runtime import PythonRuntime
 from .windows_runtime import FOLDER as WINDOWS_FOLDER, WindowsRuntime
-
-#: The systems a self-contained FMU can serve (``cosim build --platforms``).
-SYSTEMS = ("linux", "windows")
-
 
 def _self_contained_description(data: bytes) -> bytes:
     """The model description with ``needsExecutionTool="false"``: the FMU needs none now."""
@@ -251,20 +248,21 @@ def is_self_contained(fmu: Path) -> bool:
 
 def embedded_twin(fmu: Path, destination: Path, runtime: PythonRuntime) -> Path:
     """A self-contained FMU without a runtime of its own, of a lean or self-contained ``fmu``:
-    embedded in a container's ``resources/``, it uses the container's ``resources/python``."""
+    embedded in a container's ``resources/``, it uses the container's ``resources/python``
+    (and ``resources/python-windows`` for the Windows binaries a self-contained ``fmu``
+    carries)."""
     if not is_self_contained(fmu):
         return make_self_contained(fmu, destination, runtime, None)
     destination.mkdir(parents=True, exist_ok=True)
     target = destination / fmu.name
     with zipfile.ZipFile(fmu) as source, zipfile.ZipFile(target, "w", zipfile.ZIP_DEFLATED) as out:
         for item in source.infolist():
-            if not item.filename.startswith(("resources/python/", f"{WINDOWS_FOLDER}/",
-                                             f"binaries/{WINDOWS[2]}/", f"binaries/{WINDOWS[3]}/")):
+            if not item.filename.startswith(("resources/python/", f"{WINDOWS_FOLDER}/")):
                 out.writestr(item, source.read(item))
     return target
 
 
-def make_all_self_contained(fmus_by_folder: dict, platforms=("linux",)) -> list[Path]:
+def make_all_self_contained(fmus_by_folder: dict, platforms=SYSTEMS) -> list[Path]:
     """The self-contained twins of lean FMUs, with the running interpreter.
 
     Parameters
@@ -274,7 +272,8 @@ def make_all_self_contained(fmus_by_folder: dict, platforms=("linux",)) -> list[
         the same requirements, in any folder.
     platforms : sequence of str
         ``"linux"`` (always served), ``"windows"``: also x86-64 Windows, with the Windows
-        runtime (:mod:`.windows_runtime`, downloaded from PyPI into its cache once).
+        runtime (:mod:`.windows_runtime`, downloaded from PyPI into its cache once)
+        (default: both).
 
     Returns
     -------
