@@ -50,6 +50,7 @@ bench: build
 	$(BIN)/python benchmarks/master_floor.py
 	$(BIN)/python benchmarks/soak.py
 	$(BIN)/python benchmarks/native_hosts.py
+	$(BIN)/python benchmarks/windows_hosts.py
 	$(BIN)/python benchmarks/check_sequences.py
 	$(BIN)/python benchmarks/long_forms.py
 

@@ -9,9 +9,9 @@ README tells users to set: ``LD_PRELOAD``, ``PYTHONHOME``, ``PYTHONPATH`` and no
 from __future__ import annotations
 
 from pathlib import Path, PureWindowsPath
+import hashlib
 import shutil
 import subprocess
-import tempfile
 
 import fmpy
 
@@ -45,18 +45,19 @@ RESOURCE_FORMS = ("uri", "file-slash", "raw-backslash")
 
 
 class Loaded:
-    """An FMU extracted into a new folder under ``folder`` (the caller's, so that it goes
-    with it: a self-contained FMU unpacks to 100 MB) and what the host needs of its model
-    description (``resource_form``: of the Windows ``fmuResourceLocation``, see
-    :data:`RESOURCE_FORMS`)."""
+    """An FMU extracted into a folder of its own under ``folder`` (the caller's, so that it
+    goes with it: a self-contained FMU unpacks to 100 MB; the same FMU file is extracted once
+    there, for both systems' hosts) and what the host needs of its model description
+    (``resource_form``: of the Windows ``fmuResourceLocation``, see :data:`RESOURCE_FORMS`)."""
 
     def __init__(self, fmu: Path, instance: str, folder: Path, system: str = "linux",
                  resource_form: str = "uri"):
         self.instance, self.system, self.resource_form = instance, system, resource_form
         self.description = fmpy.read_model_description(str(fmu))
-        folder.mkdir(parents=True, exist_ok=True)
-        self.folder = Path(fmpy.extract(str(fmu), tempfile.mkdtemp(prefix=f"{instance}_",
-                                                                   dir=folder)))
+        digest = hashlib.sha256(str(Path(fmu).resolve()).encode()).hexdigest()[:12]
+        self.folder = folder / f"{instance}_{Path(fmu).stem}_{digest}"
+        if not self.folder.is_dir():
+            fmpy.extract(str(fmu), str(self.folder))
         self.variables = {v.name: v for v in self.description.modelVariables}
         self.inputs = [v.name for v in self.description.modelVariables if v.causality == "input"]
         self.outputs = [v.name for v in self.description.modelVariables
@@ -108,7 +109,8 @@ def system_config(package: Path, scenario_id: str, folder: Path, stop_time: floa
     """The configuration of ``package``'s closed loop with ``scenario_id``'s parameters, and
     the names ``instance.output`` of the host's output columns (``system``: the binaries
     the host loads, ``"linux"`` or ``"windows"``)."""
-    structure = read_ssd(extract_ssp(package, folder / "ssp"))
+    ssd = folder / "ssp" / "SystemStructure.ssd"
+    structure = read_ssd(ssd if ssd.is_file() else extract_ssp(package, folder / "ssp"))
     scenario = next(s for s in list_scenarios(package) if s.id == scenario_id)
     parameters = component_parameters(structure, scenario, {})
     loaded = [Loaded(folder / "ssp" / c.source, name, folder / "unpacked", system)
@@ -122,7 +124,7 @@ def system_config(package: Path, scenario_id: str, folder: Path, stop_time: floa
         lines.append(f"connect {to} {loaded[to].inputs.index(c.end_connector)} {source} "
                      f"{loaded[source].outputs.index(c.start_connector)}")
     lines.append(f"run 0.0 {step!r} {round(stop_time / step)}")
-    config = folder / "system.cfg"
+    config = folder / f"system-{system}.cfg"
     config.write_text("\n".join(lines) + "\n", encoding="utf-8")
     return config, [f"{fmu.instance}.{name}" for fmu in loaded for name in fmu.outputs]
 
@@ -134,7 +136,7 @@ def single_config(fmu: Path, folder: Path, start_values: dict, inputs: dict,
     loaded = Loaded(fmu, "alone", folder / "unpacked", system, resource_form)
     lines = [loaded.declaration(), *loaded.parameter_lines(0, {**start_values, **inputs}),
              *loaded.variable_lines(0), f"run 0.0 {step!r} {steps}"]
-    config = folder / "alone.cfg"
+    config = folder / f"alone-{system}.cfg"
     config.write_text("\n".join(lines) + "\n", encoding="utf-8")
     return config, loaded.outputs
 

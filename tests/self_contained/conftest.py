@@ -68,6 +68,7 @@ def wine(tmp_path_factory):
     def run(program: Path, *arguments: str, environment: dict | None = None):
         return subprocess.run([WINE, str(program), *arguments], capture_output=True,
                               text=True, env={**base, **(environment or {})}, timeout=600)
+    run.prefix = prefix
     return run
 
 

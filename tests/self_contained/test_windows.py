@@ -17,15 +17,22 @@ tolerance of the other engines' system runs (tests/README.md; measured 6.7e-14).
 
 from __future__ import annotations
 
+import importlib.metadata
+from pathlib import Path
+import shutil
+import subprocess
 import zipfile
 
 import numpy as np
 import pytest
 
+from flexible_robot_cosim.orchestrator.packaging.self_contained.windows_runtime import (
+    WindowsRuntime)
+
 from tests.hosts.c_host import (RESOURCE_FORMS, run_host, single_config, system_config,
                                 wine_path)
 
-from .conftest import SSP_NAMES, UNDER_WINE
+from .conftest import MINGW, SSP_NAMES, UNDER_WINE
 
 pytestmark = UNDER_WINE
 
@@ -128,11 +135,10 @@ def test_the_closed_loop_of_the_windows_binaries_under_wine_equals_the_linux_c_h
     """fls-lqg-flaekf (every FMU at work), 0.5 s, all four FMUs' Windows binaries in one
     Windows C host, against the Linux C host on the same FMUs."""
     package = self_contained_dir / "ssp" / SSP_NAMES[version]
-    config, _ = system_config(package, "fls-lqg-flaekf", tmp_path / "windows", 0.5,
-                              system="windows")
+    config, _ = system_config(package, "fls-lqg-flaekf", tmp_path, 0.5, system="windows")
     windows = wine(windows_hosts[version], wine_path(config))
     assert windows.returncode == 0, windows.stderr[-3000:]
-    config, columns = system_config(package, "fls-lqg-flaekf", tmp_path / "linux", 0.5)
+    config, columns = system_config(package, "fls-lqg-flaekf", tmp_path, 0.5)  # same files
     linux = run_host(c_hosts[version], config, environment={})
     assert linux.returncode == 0, linux.stderr[-3000:]
     theirs, ours = _table(windows.stdout), _table(linux.stdout)
@@ -150,10 +156,53 @@ def test_the_system_fmu_under_wine_equals_the_linux_c_hosts_run(
         names = set(archive.namelist())
     assert {"binaries/win64/FlexibleRobotSystem.dll",
             "resources/python-windows/python313.dll"} <= names
-    config, columns = single_config(system, tmp_path / "windows", {}, {}, 200, system="windows")
+    config, columns = single_config(system, tmp_path, {}, {}, 200, system="windows")
     windows = wine(windows_hosts[2], wine_path(config))
     assert windows.returncode == 0, windows.stderr[-3000:]
-    config, _ = single_config(system, tmp_path / "linux", {}, {}, 200)
+    config, _ = single_config(system, tmp_path, {}, {}, 200)  # the same files
     linux = run_host(c_hosts[2], config, environment={})
     assert linux.returncode == 0, linux.stderr[-3000:]
     assert_equal_to_the_method(_table(windows.stdout), _table(linux.stdout), columns)
+
+
+@pytest.fixture(scope="module")
+def libcosim_driver(tmp_path_factory):
+    """``tests/hosts/libcosim_driver.c`` cross-compiled and linked against the ``cosimc.dll``
+    of libcosimpy's win_amd64 wheel (of the version installed here; from PyPI into the
+    Windows runtime's cache once), which lies beside it."""
+    version = importlib.metadata.version("libcosimpy")
+    wheel = WindowsRuntime.in_cache().download(
+        f"libcosimpy {version}'s Windows wheel (cosimc.dll)",
+        ["--platform", "win_amd64", "--only-binary", ":all:", f"libcosimpy=={version}"],
+        f"libcosimpy-{version}-*win_amd64.whl")
+    folder = tmp_path_factory.mktemp("libcosim")
+    with zipfile.ZipFile(wheel) as archive:
+        (folder / "cosimc.dll").write_bytes(archive.read("libcosimpy/libcosimc/cosimc.dll"))
+    driver = folder / "libcosim_driver.exe"
+    subprocess.run([MINGW, "-O2", "-Wall", "-Werror", "-o", str(driver),
+                    str(Path(__file__).parents[1] / "hosts" / "libcosim_driver.c"),
+                    str(folder / "cosimc.dll")], check=True, capture_output=True, text=True)
+    return driver
+
+
+def test_libcosim_on_windows_runs_the_self_contained_ssp_as_the_linux_c_host_does(
+        self_contained_dir, libcosim_driver, c_hosts, wine, tmp_path):
+    """libcosim's cosimc.dll (a native engine no one here wrote; FMI 2.0 only: it refuses
+    FMI 3.0 FMUs) reads the FMI 2.0 self-contained SSP, unpacks it and steps the FMUs'
+    Windows binaries with its Jacobi algorithm: 0.2 s of the SSD's default parameter set (the
+    baseline), against the Linux C host (Jacobi too) on the same package, signal by signal."""
+    package = self_contained_dir / "ssp" / SSP_NAMES[2]
+    done = wine(libcosim_driver, wine_path(package), "0.2", "0.001")
+    temporary = Path(wine.prefix) / "drive_c" / "users"
+    for left in temporary.glob("*/Temp/libcosim_*"):  # its FMUs stay loaded: 550 MB a run
+        shutil.rmtree(left, ignore_errors=True)
+    assert done.returncode == 0, done.stderr[-3000:]
+    header, *rows = done.stdout.splitlines()
+    config, columns = system_config(package, "baseline", tmp_path, 0.2)
+    linux = run_host(c_hosts[2], config, environment={})
+    assert linux.returncode == 0, linux.stderr[-3000:]
+    names = header.split(",")[1:]
+    assert sorted(names) == sorted(columns)
+    theirs = _table("\n".join(rows))
+    order = [0] + [1 + names.index(c) for c in columns]
+    assert_equal_to_the_method(theirs[:, order], _table(linux.stdout), columns)
