@@ -29,10 +29,11 @@ import pytest
 from flexible_robot_cosim.orchestrator.packaging.self_contained.windows_runtime import (
     WindowsRuntime)
 
-from tests.hosts.c_host import (RESOURCE_FORMS, run_host, single_config, system_config,
-                                wine_path)
+from tests.hosts.c_host import (RESOURCE_FORMS, Loaded, run_host, single_config,
+                                system_config, wine_path)
 
 from .conftest import MINGW, SSP_NAMES, UNDER_WINE
+from .windows_python import make_windows_python
 
 pytestmark = UNDER_WINE
 
@@ -206,3 +207,46 @@ def test_libcosim_on_windows_runs_the_self_contained_ssp_as_the_linux_c_host_doe
     theirs = _table("\n".join(rows))
     order = [0] + [1 + names.index(c) for c in columns]
     assert_equal_to_the_method(theirs[:, order], _table(linux.stdout), columns)
+
+
+MODELS = ("SquareTrajectory", "FlexibleRobot", "Estimator", "FuzzyController")
+FMPY_STEPS = 100
+
+
+@pytest.fixture(scope="module")
+def fmpy_on_windows(self_contained, wine, tmp_path_factory):
+    """FMPy in a Windows Python under Wine (:mod:`.windows_python`: numpy, no scipy), one
+    process, on each co-simulation FMU of both versions unpacked: ``{(version, model):
+    (FMPy's result, the folder the FMU is unpacked under)}``."""
+    folder = tmp_path_factory.mktemp("fmpy_windows")
+    (folder / "python").mkdir()
+    python = make_windows_python(folder / "python", WindowsRuntime.in_cache())
+    cases = [(version, model) for version in (2, 3) for model in MODELS]
+    unpacked = {case: folder / f"fmi{case[0]}" / case[1] for case in cases}
+    folders = [Loaded(self_contained[version][model], "alone",
+                      unpacked[version, model] / "unpacked").folder for version, model in cases]
+    (folder / "out").mkdir()
+    done = wine(python, wine_path(python.with_name("script.py")), wine_path(folder / "out"),
+                repr(FMPY_STEPS * 1e-3), "0.001", *map(wine_path, folders),
+                environment={"PYTHONLEGACYWINDOWSSTDIO": "1"})  # Wine 8's console (FMI-NOTES)
+    assert done.returncode == 0, done.stdout[-2000:] + done.stderr[-3000:]
+    assert "resources\\python-windows\\site-packages" in done.stdout.replace("/", "\\"), \
+        done.stdout  # the controller's scipy: offered by its FMU to a host without one
+    return {case: (np.load(folder / "out" / f"{i}.npy"), unpacked[case])
+            for i, case in enumerate(cases)}
+
+
+@VERSIONS
+@pytest.mark.parametrize("model", MODELS)
+def test_fmpy_in_a_windows_python_under_wine_equals_the_linux_c_host(
+        fmpy_on_windows, self_contained, c_hosts, version, model):
+    """The host-Python path: the layer keeps the host's interpreter and numpy, and offers the
+    FMU's bundled packages it lacks; 0.1 s at the start values, against the Linux C host on the
+    same unpacked files."""
+    result, folder = fmpy_on_windows[version, model]
+    config, outputs = single_config(self_contained[version][model], folder, {}, {}, FMPY_STEPS)
+    linux = run_host(c_hosts[version], config, environment={})
+    assert linux.returncode == 0, linux.stderr[-3000:]
+    ours = _table(linux.stdout)
+    theirs = np.column_stack([np.arange(len(result))] + [result[name] for name in outputs])
+    assert_equal_to_the_method(theirs, ours, outputs)
