@@ -10,10 +10,6 @@ test                                                       suite          long f
 ecos program, self-contained SSP = lean, fls-lqg-flaekf,   3 s            42 s
 FMI 2.0 (byte-equal CSVs); FMI 3.0, and the baseline         (not run)      42 s
 ecos program with proxyfmu sources, FMI 3.0                 (not run)      0.5 s
-Windows binaries under Wine: the closed loop (all four FMUs (not run)      1 s
-built for Windows) = the Linux C host's to 1e-9 of scale;
-SquareTrajectory FMI 3.0 = the Linux C host's (FMI 2.0 runs
-in the suite)
 ecospy: the SSP against our master (Jacobi), 2 scenarios    3 s            42 s
 × 2 FMI versions
 libcosim: the SSP against our master (Jacobi), 2 scenarios  3 s            42 s

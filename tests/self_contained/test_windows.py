@@ -73,7 +73,12 @@ def square_on_linux(self_contained, c_hosts, tmp_path_factory):
 
 LOADS = [(2, form, "plain") for form in RESOURCE_FORMS] + [
     (3, "path", "plain"), (2, "uri", "search"), (2, "uri", "dll-directory"),
-    (3, "path", "dll-directory")]
+    (3, "path", "dll-directory"), (2, "uri", "python-variables")]
+#: The host's environment of each loader: FMI_HOST_LOADER (fmi_host.c), or a process whose
+#: PYTHONHOME and PYTHONPATH name a folder without Python (the bundled one ignores them).
+LOADERS = {"plain": {}, "search": {"FMI_HOST_LOADER": "search"},
+           "dll-directory": {"FMI_HOST_LOADER": "dll-directory:C:\\windows"},
+           "python-variables": {"PYTHONHOME": "C:\\windows", "PYTHONPATH": "C:\\windows"}}
 
 
 @pytest.mark.parametrize("version, form, loader", LOADS, ids=["-".join(map(str, c)) for c in LOADS])
@@ -82,13 +87,12 @@ def test_in_a_folder_with_a_space_and_non_ascii_letters_every_resource_form_and_
     """The FMU unpacked under ``a b/Ünïcødé ø``; FMI 2.0's resource location in each form
     Windows importers send (FMI 3.0: the plain path); loaded with ``LoadLibraryW`` (plain),
     ``LoadLibraryExW`` with the default search directories only, or after
-    ``SetDllDirectoryW`` to another folder: equal to the Linux C host's rows bit for bit."""
+    ``SetDllDirectoryW`` to another folder, or with PYTHONHOME and PYTHONPATH set elsewhere:
+    equal to the Linux C host's rows bit for bit."""
     config, _ = single_config(self_contained[version]["SquareTrajectory"], tmp_path / AWKWARD,
                               {}, {}, 10, system="windows",
                               resource_form="uri" if form == "path" else form)
-    environment = {"plain": {}, "search": {"FMI_HOST_LOADER": "search"},
-                   "dll-directory": {"FMI_HOST_LOADER": "dll-directory:C:\\windows"}}[loader]
-    done = wine(windows_hosts[version], wine_path(config), environment=environment)
+    done = wine(windows_hosts[version], wine_path(config), environment=LOADERS[loader])
     assert done.returncode == 0, done.stdout[-2000:] + done.stderr[-3000:]
     assert done.stdout.splitlines() == square_on_linux[version]
 
