@@ -259,10 +259,30 @@ where the importing process has no Python. Nothing needs to be installed or set.
 {rows}
 
 What the target needs (each FMU's `documentation/index.html` says it too): x86-64 Linux with
-glibc {"%d.%d" % max(tuple(r["glibc"]) for r in records.values())} or newer and a CPU of at least x86-64-v2 (numpy's baseline). The FMUs carry
-no Windows binary (pythonfmu's needs the importer's Python there): on Windows, use the lean
-FMUs of a plain `cosim export`.
+glibc {"%d.%d" % max(tuple(r["glibc"]) for r in records.values())} or newer and a CPU of at least x86-64-v2 (numpy's baseline). {_windows_text(fmus)}
 """
+
+
+def _windows_text(fmus) -> str:
+    """What the self-contained ``fmus`` do on Windows."""
+    from .self_contained.build import carried_packages
+    from .self_contained.windows_runtime import RECORD
+    records = []
+    for fmu in fmus:
+        with zipfile.ZipFile(fmu) as archive:
+            if RECORD not in archive.namelist():
+                return ("The FMUs carry no Windows binary (built with `--platforms linux`; "
+                        "pythonfmu's needs the importer's Python there): on Windows, use the "
+                        "lean FMUs of a plain `cosim export`.")
+            records.append(json.loads(archive.read(RECORD)))
+    packages = sorted({carried_packages(r) for r in records} - {"no other package"})
+    return (f"On x86-64 Windows 10 or newer the same files serve too: each carries under "
+            f"`resources/python-windows/` the embeddable CPython {records[0]['python']} "
+            f"and Windows wheels of what it needs ({' or '.join(packages)}), started by the layer's Windows "
+            f"build (`binaries/win64`, `binaries/x86_64-windows`) where the process has no "
+            f"Python; nothing to install there either. When it cannot start, the importer's "
+            f"logger gets one message beginning `<Model> (self-contained):` that names what "
+            f"is missing, and the instance is NULL.")
 
 
 def _native_section(self_contained: bool) -> str:

@@ -79,8 +79,8 @@ def _cpu_baseline() -> str:
 
 _TARGET = """
 
-Self-contained build (x86-64 Linux)
------------------------------------
+Self-contained build (x86-64 {systems})
+-----------------------------------{underline}
 This FMU brings the Python it runs in: CPython {python}, its standard library and {packages}
 under resources/python/.  Its binary (binaries/{platform}/{identifier}.so) is a native
 layer in front of pythonfmu's ({original}).  In a process without Python (a C or C++ tool) it
@@ -105,8 +105,8 @@ def carried_packages(record: dict) -> str:
 
 _NO_WINDOWS = ("There is no Windows binary (built with --platforms linux): the Windows build "
                "of pythonfmu needs the importer's Python (the lean FMU).")
-_WINDOWS = ("On x86-64 Windows, binaries/{platform}/{identifier}.dll is the layer in front of "
-            "pythonfmu's DLL; it starts the embeddable CPython {python} under "
+_WINDOWS = ("On x86-64 Windows 10 or newer, binaries/{platform}/{identifier}.dll is the layer "
+            "in front of pythonfmu's DLL; it starts the embeddable CPython {python} under "
             "resources/python-windows with {packages} where the process has no Python.")
 
 
@@ -116,7 +116,9 @@ def _documented(page: bytes, record: dict, identifier: str, platform: str, glibc
     where = _NO_WINDOWS if windows is None else _WINDOWS.format(
         platform=WINDOWS[version], identifier=identifier, python=windows["python"],
         packages=carried_packages(windows))
-    text = _TARGET.format(python=record["python"], version=record["python"].rsplit(".", 1)[0],
+    systems = "Linux" if windows is None else "Linux and Windows"
+    text = _TARGET.format(systems=systems, underline="-" * (len(systems) - 5),
+                          python=record["python"], version=record["python"].rsplit(".", 1)[0],
                           packages=carried_packages(record),
                           platform=platform, identifier=identifier,
                           original=original_binary(identifier), glibc="%d.%d" % glibc,
