@@ -9,8 +9,6 @@ from __future__ import annotations
 
 import importlib.metadata
 from pathlib import Path
-import shutil
-import tempfile
 import zipfile
 
 from flexible_robot_cosim.orchestrator.packaging.self_contained.windows_runtime import (
@@ -42,18 +40,7 @@ print("scipy from", getattr(sys.modules.get("scipy"), "__file__", None))
 
 def make_windows_python(folder: Path, runtime: WindowsRuntime) -> Path:
     """Lay the Windows Python out in ``folder``; its ``python.exe``."""
-    digits = runtime.version.replace(".", "")
-    with tempfile.TemporaryDirectory(prefix="embed_") as scratch:
-        shutil.unpack_archive(runtime.embeddable(), scratch)
-        [data] = Path(scratch).rglob("data.zip")
-        with zipfile.ZipFile(data) as archive:
-            for item in archive.infolist():
-                name = Path(item.filename)
-                if name.parts[0] == f"cp{digits}" and len(name.parts) == 2 \
-                        and name.name != "_wmi.pyd" and not item.is_dir():  # aborts under Wine
-                    (folder / name.name).write_bytes(archive.read(item))
-    (folder / f"python{digits}._pth").write_text(f"python{digits}.zip\n.\nsite-packages\n",
-                                                 encoding="ascii")
+    runtime.unpack_embeddable(folder, left_out={"_wmi.pyd"})  # python.exe kept: the host
     for name, version in PACKAGES.items():
         wheel = runtime.download(
             f"the Windows wheel of {name} {version}",

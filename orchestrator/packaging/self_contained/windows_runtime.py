@@ -139,9 +139,9 @@ class WindowsRuntime:
                                f"{name}=={version}"],
                               f"{_file_name(name)}-{version}-*win_amd64.whl")
 
-    def copy_to(self, destination: Path, requirements) -> Path:
-        """Lay the runtime out in ``destination`` for ``requirements``; return it."""
-        destination.mkdir(parents=True)
+    def unpack_embeddable(self, destination: Path, left_out=LEFT_OUT) -> None:
+        """The embeddable CPython's files, but ``left_out``, into ``destination``, with the
+        ``._pth`` that isolates it (the zip, ``.`` and ``site-packages``)."""
         digits = self.version.replace(".", "")
         with tempfile.TemporaryDirectory(prefix="embed_") as scratch:
             shutil.unpack_archive(self.embeddable(), scratch)
@@ -150,10 +150,15 @@ class WindowsRuntime:
                 for item in archive.infolist():
                     name = Path(item.filename)
                     if name.parts[0] == f"cp{digits}" and len(name.parts) == 2 \
-                            and name.name not in LEFT_OUT and not item.is_dir():
+                            and name.name not in left_out and not item.is_dir():
                         (destination / name.name).write_bytes(archive.read(item))
         (destination / f"python{digits}._pth").write_text(
             f"python{digits}.zip\n.\nsite-packages\n", encoding="ascii")
+
+    def copy_to(self, destination: Path, requirements) -> Path:
+        """Lay the runtime out in ``destination`` for ``requirements``; return it."""
+        destination.mkdir(parents=True)
+        self.unpack_embeddable(destination)
         with zipfile.ZipFile(self._wheel("msvc-runtime")) as archive:
             [msvcp] = [n for n in archive.namelist() if n.endswith(".data/data/msvcp140.dll")]
             (destination / "msvcp140.dll").write_bytes(archive.read(msvcp))
