@@ -26,15 +26,41 @@
  *
  * --preload dlopens LIBRARY with RTLD_GLOBAL first: a host that links a libpython of its own
  * without starting it.  Exit codes: 0 done (NULL instances included), 1 a failed call, 2 usage.
+ *
+ * Cross-compiled with mingw-w64 (-static, -lpsapi) it is a Windows host: LoadLibraryW with no
+ * flags, winpthreads' threads, the working set for the resident memory.
  */
 #define _GNU_SOURCE
-#include <dlfcn.h>
 #include <pthread.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#ifdef _WIN32
+#include <windows.h>
+#include <psapi.h>
+#define RTLD_NOW 0
+#define RTLD_LOCAL 0
+#define RTLD_GLOBAL 0
+static void *dlopen(const char *path, int flags)
+{
+    (void)flags;
+    wchar_t wide[4096];
+    return MultiByteToWideChar(CP_UTF8, 0, path, -1, wide, 4096) ? (void *)LoadLibraryW(wide)
+                                                                   : NULL;
+}
+#define dlsym(library, name) ((void *)GetProcAddress((HMODULE)(library), name))
+#define dlclose(library) (!FreeLibrary((HMODULE)(library)))
+static const char *dlerror(void)
+{
+    static char text[32];
+    snprintf(text, sizeof text, "Windows error %lu", (unsigned long)GetLastError());
+    return text;
+}
+#else
+#include <dlfcn.h>
 #include <unistd.h>
+#endif
 
 #include "fmi_types.h"
 
@@ -186,11 +212,17 @@ static void in_threads(Run *runs, int n)
 
 static long resident_kb(void)
 {
+#ifdef _WIN32
+    PROCESS_MEMORY_COUNTERS counters;
+    if (!GetProcessMemoryInfo(GetCurrentProcess(), &counters, sizeof counters)) return -1;
+    return (long)(counters.WorkingSetSize / 1024);
+#else
     long pages = 0, resident = 0;
     FILE *statm = fopen("/proc/self/statm", "r");
     if (statm == NULL || fscanf(statm, "%ld %ld", &pages, &resident) != 2) return -1;
     fclose(statm);
     return resident * (sysconf(_SC_PAGESIZE) / 1024);
+#endif
 }
 
 static fmi2Component churned;

@@ -18,7 +18,7 @@ tolerance of the other engines' system runs (tests/README.md; measured 6.7e-14).
 from __future__ import annotations
 
 import importlib.metadata
-from pathlib import Path
+from pathlib import Path, PureWindowsPath
 import shutil
 import subprocess
 import zipfile
@@ -254,3 +254,51 @@ def test_fmpy_in_a_windows_python_under_wine_equals_the_linux_c_host(
     ours = _table(linux.stdout)
     theirs = np.column_stack([np.arange(len(result))] + [result[name] for name in outputs])
     assert_equal_to_the_method(theirs, ours, outputs)
+
+
+@pytest.fixture(scope="module")
+def windows_stress_host(tmp_path_factory):
+    """``tests/hosts/stress_host.c`` (FMI 2.0) cross-compiled for Windows."""
+    executable = tmp_path_factory.mktemp("windows_stress") / "stress2_host.exe"
+    subprocess.run([MINGW, "-O2", "-Wall", "-Werror", "-DFMI_VERSION=2", "-static", "-o",
+                    str(executable), str(Path(__file__).parents[1] / "hosts" / "stress_host.c"),
+                    "-lpthread", "-lpsapi"], check=True, capture_output=True, text=True)
+    return executable
+
+
+def _stress_arguments(fmu: Path, folder: Path) -> list[str]:
+    """The stress host's four arguments of ``fmu`` unpacked under ``folder``, Windows' way."""
+    loaded = Loaded(fmu, "stress", folder)
+    identifier = loaded.description.coSimulation.modelIdentifier
+    resources = PureWindowsPath(wine_path(loaded.folder / "resources"))
+    return [wine_path(loaded.folder / "binaries" / "win64" / f"{identifier}.dll"),
+            loaded.description.guid, resources.as_uri(),
+            ",".join(str(loaded.variables[name].valueReference) for name in loaded.outputs)]
+
+
+def _stress_lines(done) -> dict:
+    assert done.returncode == 0, done.stdout[-2000:] + done.stderr[-3000:]
+    return dict(line.split(": ", 1) for line in done.stdout.splitlines())
+
+
+def test_four_fmus_first_instantiated_at_once_in_threads_equal_their_runs_one_by_one(
+        self_contained, windows_stress_host, wine, tmp_path):
+    """The rendezvous on Windows: the process's first instantiations of the four FMUs in four
+    threads released together start one bundled interpreter, and each run equals its run
+    one after another in the same host, bit for bit."""
+    arguments = [a for model in MODELS
+                 for a in _stress_arguments(self_contained[2][model], tmp_path)]
+    apart = _stress_lines(wine(windows_stress_host, "apart", "20", "4", *arguments))
+    together = _stress_lines(wine(windows_stress_host, "together", "20", "4", *arguments))
+    assert "NULL" not in apart.values() and list(together.values()) == list(apart.values())
+
+
+def test_thread_states_of_ended_threads_are_freed_on_windows(
+        self_contained, windows_stress_host, wine, tmp_path):
+    """2,000 short-lived threads, each one FMI call: the layer's thread states are freed at
+    thread end (a fiber-local slot's callback), so the working set grows by at most 1 MB
+    after the first tenth (a state kept per thread: about 1.4 kB each)."""
+    arguments = _stress_arguments(self_contained[2]["SquareTrajectory"], tmp_path)
+    done = wine(windows_stress_host, "churn", "2000", *arguments)
+    resident = [int(value) for value in _stress_lines(done).values()]
+    assert len(resident) == 10 and resident[-1] - resident[0] <= 1024, resident
