@@ -58,18 +58,27 @@ def self_contained(self_contained_dir):
 
 @pytest.fixture(scope="module")
 def wine(tmp_path_factory):
-    """Run a Windows program under Wine, in a prefix of its own (no Windows Python in it;
-    the first start makes it), with a UTF-8 locale; ``environment``: more variables."""
+    """Run a Windows program under Wine, in a prefix of its own (no Windows Python in it),
+    with a UTF-8 locale; ``environment``: more variables.
+
+    The prefix's wineserver and Wine's own services are started first, persistent, with no
+    pipe of ours (a service started by a run keeps that run's pipes open for seconds after
+    it exits): a run then takes about 1 s of Wine instead of 3; they stop with the module."""
     prefix = tmp_path_factory.mktemp("wine_prefix")
     base = {"WINEPREFIX": str(prefix), "WINEDEBUG": "-all", "PATH": "/usr/bin:/bin",
             "HOME": os.environ.get("HOME", str(prefix)), "LANG": "C.UTF-8",
             "WINEDLLOVERRIDES": "mscoree,mshtml="}  # no .NET or HTML engine wanted
+    server = shutil.which("wineserver") or "/usr/lib/wine/wineserver64"  # wine's, wine64's
+    subprocess.run([server, "-p"], env=base, check=True)
+    subprocess.run([WINE, "cmd", "/c", "exit"], env=base, stdin=subprocess.DEVNULL,
+                   stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, timeout=300)
 
     def run(program: Path, *arguments: str, environment: dict | None = None):
         return subprocess.run([WINE, str(program), *arguments], capture_output=True,
                               text=True, env={**base, **(environment or {})}, timeout=600)
     run.prefix = prefix
-    return run
+    yield run
+    subprocess.run([server, "-k"], env=base)
 
 
 @pytest.fixture(scope="module")

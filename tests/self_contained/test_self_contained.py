@@ -24,7 +24,7 @@ from tests.shared_artefacts import artefact, made_once
 from tests.hosts.c_host import run_host, single_config, system_config
 from tests.hosts.test_c_host import HELD, START
 
-from .conftest import SSP_NAMES
+from .conftest import MINGW, SSP_NAMES
 from .hidden_python import STILL_RUNS, can_hide, run_without_python
 
 VERSIONS = pytest.mark.parametrize("version", [2, 3], ids=["fmi2", "fmi3"])
@@ -58,7 +58,10 @@ def test_each_fmu_carries_its_python_and_needs_no_execution_tool(self_contained,
         identifier = kinds[0].modelIdentifier
         folder = f"binaries/{PLATFORMS[version]}"
         assert {f"{folder}/{identifier}.so", f"{folder}/{original_binary(identifier)}"} <= names, model
-        assert not any(n.startswith(f"binaries/{WINDOWS[version]}/") for n in names), model
+        windows = {n for n in names if n.startswith(f"binaries/{WINDOWS[version]}/")}
+        assert windows == ({f"binaries/{WINDOWS[version]}/{name}" for name in (
+            f"{identifier}.dll", original_binary(identifier, "windows"),
+            "flexible_robot_rendezvous.dll")} if MINGW else set()), model  # both, or Linux
         assert any(n.startswith("resources/python/lib/libpython3") for n in names), model
         assert "resources/python/lib/python3.11/encodings/__init__.py" in names, model
         for requirement in requirements:
@@ -66,7 +69,8 @@ def test_each_fmu_carries_its_python_and_needs_no_execution_tool(self_contained,
             assert f"resources/python/site-packages/{package}/__init__.py" in names, model
         assert not any("/tests/" in n or n.endswith((".h", ".pyi")) for n in names), model
         with zipfile.ZipFile(fmu) as archive:  # the interpreter's binaries, stripped of debug
-            for binary in [n for n in names if re.search(r"/libpython3[.0-9]*\.so|/_decimal\.", n)]:
+            for binary in [n for n in names if n.startswith("resources/python/")
+                           and re.search(r"/libpython3[.0-9]*\.so|/_decimal\.", n)]:
                 sections = _section_names(archive.read(binary))
                 assert ".dynsym" in sections and not any(
                     s.startswith(".debug") for s in sections), (model, binary, sections)

@@ -217,7 +217,7 @@ MODELS = ("SquareTrajectory", "FlexibleRobot", "Estimator", "FuzzyController")
 FMPY_STEPS = 100
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture
 def fmpy_on_windows(self_contained, wine, tmp_path_factory):
     """FMPy in a Windows Python under Wine (:mod:`.windows_python`: numpy, no scipy), one
     process, on each co-simulation FMU of both versions unpacked: ``{(version, model):
@@ -240,20 +240,20 @@ def fmpy_on_windows(self_contained, wine, tmp_path_factory):
             for i, case in enumerate(cases)}
 
 
-@VERSIONS
-@pytest.mark.parametrize("model", MODELS)
 def test_fmpy_in_a_windows_python_under_wine_equals_the_linux_c_host(
-        fmpy_on_windows, self_contained, c_hosts, version, model):
+        fmpy_on_windows, self_contained, c_hosts):
     """The host-Python path: the layer keeps the host's interpreter and numpy, and offers the
-    FMU's bundled packages it lacks; 0.1 s at the start values, against the Linux C host on the
-    same unpacked files."""
-    result, folder = fmpy_on_windows[version, model]
-    config, outputs = single_config(self_contained[version][model], folder, {}, {}, FMPY_STEPS)
-    linux = run_host(c_hosts[version], config, environment={})
-    assert linux.returncode == 0, linux.stderr[-3000:]
-    ours = _table(linux.stdout)
-    theirs = np.column_stack([np.arange(len(result))] + [result[name] for name in outputs])
-    assert_equal_to_the_method(theirs, ours, outputs)
+    FMU's bundled packages it lacks; each co-simulation FMU, FMI 2.0 and 3.0, 0.1 s at the
+    start values, against the Linux C host on the same unpacked files (one test: FMPy ran
+    them all in one Windows process, which one pytest worker makes)."""
+    for (version, model), (result, folder) in fmpy_on_windows.items():
+        config, outputs = single_config(self_contained[version][model], folder, {}, {},
+                                        FMPY_STEPS)
+        linux = run_host(c_hosts[version], config, environment={})
+        assert linux.returncode == 0, (version, model, linux.stderr[-3000:])
+        theirs = np.column_stack([np.arange(len(result))] + [result[name] for name in outputs])
+        assert_equal_to_the_method(theirs, _table(linux.stdout),
+                                   [f"fmi{version} {model}.{name}" for name in outputs])
 
 
 @pytest.fixture(scope="module")
