@@ -5,7 +5,9 @@
  * Windows, cross-compiled with mingw-w64: LoadLibraryW with no flags, as the FMI Library does;
  * FMI_HOST_LOADER=search: LoadLibraryExW with LOAD_LIBRARY_SEARCH_DEFAULT_DIRS, as a host
  * that hardens its DLL search does; FMI_HOST_LOADER=dll-directory:FOLDER: SetDllDirectoryW to
- * FOLDER first, as fmi4c does) and
+ * FOLDER first, as fmi4c does; FMI_HOST_PROCESS_STATE=1: print the working folder, the DLL
+ * directory and PATH to stderr before the first load and after every instantiation, as
+ * "process before: ..." and "process after: ...") and
  * drives the FMUs the way the project's master does in Jacobi mode: instantiate, set up,
  * set parameters, enter initialisation, exchange outputs to inputs until nothing changes,
  * exit initialisation, then at t_k = t0 + k h: read every output, record, set every input
@@ -33,18 +35,35 @@
 #include <windows.h>
 #define RTLD_NOW 0
 #define RTLD_LOCAL 0
+/* What a DLL could change of the process: its working folder, DLL directory and PATH. */
+static void process_state(const char *when)
+{
+    if (getenv("FMI_HOST_PROCESS_STATE") == NULL) return;
+    wchar_t wide[2][2048] = {L"", L""};
+    char text[2][4096];
+    GetCurrentDirectoryW(2048, wide[0]);
+    GetDllDirectoryW(2048, wide[1]);
+    for (int i = 0; i < 2; i++)
+        WideCharToMultiByte(CP_UTF8, 0, wide[i], -1, text[i], sizeof text[i], NULL, NULL);
+    const char *path = getenv("PATH");
+    fprintf(stderr, "process %s: cwd=%s dll-directory=%s PATH=%s\n", when, text[0], text[1],
+            path ? path : "(none)");
+}
+
 static void *dlopen(const char *path, int flags)
 {
     (void)flags;
+    static int loaded;
     wchar_t wide[2048], folder[2048];
     if (!MultiByteToWideChar(CP_UTF8, 0, path, -1, wide, 2048)) return NULL;
     const char *loader = getenv("FMI_HOST_LOADER");
-    if (loader != NULL && strcmp(loader, "search") == 0)
-        return (void *)LoadLibraryExW(wide, NULL, LOAD_LIBRARY_SEARCH_DEFAULT_DIRS);
     if (loader != NULL && strncmp(loader, "dll-directory:", 14) == 0) {
         if (!MultiByteToWideChar(CP_UTF8, 0, loader + 14, -1, folder, 2048)
                 || !SetDllDirectoryW(folder)) return NULL;
     }
+    if (!loaded++) process_state("before");
+    if (loader != NULL && strcmp(loader, "search") == 0)
+        return (void *)LoadLibraryExW(wide, NULL, LOAD_LIBRARY_SEARCH_DEFAULT_DIRS);
     return (void *)LoadLibraryW(wide);
 }
 #define dlsym(library, name) ((void *)GetProcAddress((HMODULE)(library), name))
@@ -211,6 +230,9 @@ int main(int argc, char **argv) {
         } else { fprintf(stderr, "unknown line %s\n", kind); return 2; }
     }
     fclose(config);
+#ifdef _WIN32
+    process_state("after");
+#endif
     /* (the parameters above were set after instantiation, before set-up: both are allowed) */
 #if FMI_VERSION == 2
     for (int i = 0; i < n_fmus; i++)

@@ -88,13 +88,19 @@ def test_in_a_folder_with_a_space_and_non_ascii_letters_every_resource_form_and_
     Windows importers send (FMI 3.0: the plain path); loaded with ``LoadLibraryW`` (plain),
     ``LoadLibraryExW`` with the default search directories only, or after
     ``SetDllDirectoryW`` to another folder, or with PYTHONHOME and PYTHONPATH set elsewhere:
-    equal to the Linux C host's rows bit for bit."""
+    equal to the Linux C host's rows bit for bit, and the process's working folder, DLL
+    directory and PATH after the instantiation as they were before the first load."""
     config, _ = single_config(self_contained[version]["SquareTrajectory"], tmp_path / AWKWARD,
                               {}, {}, 10, system="windows",
                               resource_form="uri" if form == "path" else form)
-    done = wine(windows_hosts[version], wine_path(config), environment=LOADERS[loader])
+    done = wine(windows_hosts[version], wine_path(config),
+                environment={**LOADERS[loader], "FMI_HOST_PROCESS_STATE": "1"})
     assert done.returncode == 0, done.stdout[-2000:] + done.stderr[-3000:]
     assert done.stdout.splitlines() == square_on_linux[version]
+    state = dict(line.split(": ", 1) for line in done.stderr.splitlines()
+                 if line.startswith("process "))
+    assert state.keys() == {"process before", "process after"}, done.stderr[-3000:]
+    assert state["process after"] == state["process before"]
 
 
 BROKEN = {  # what is removed: what the message names
@@ -103,10 +109,12 @@ BROKEN = {  # what is removed: what the message names
     "binaries/win64/SquareTrajectory_pythonfmu.dll": "cannot load pythonfmu's binary",
     "binaries/win64/flexible_robot_rendezvous.dll": "cannot load flexible_robot_rendezvous.dll",
     "resources/slavemodule.txt": "cannot read",
+    "resources/_square_trajectory_*": "cannot import its model",  # the model's package
 }
 
 
-@pytest.mark.parametrize("removed", BROKEN, ids=[name.rsplit("/", 1)[1] for name in BROKEN])
+@pytest.mark.parametrize("removed", BROKEN, ids=[name.rsplit("/", 1)[1].rstrip("_*")
+                                                for name in BROKEN])
 def test_a_missing_dll_or_damaged_runtime_is_a_logged_failure_and_no_instance(
         self_contained, windows_hosts, wine, tmp_path, removed):
     """One file of the unpacked FMU removed: the layer names it through the logger, the
@@ -114,11 +122,12 @@ def test_a_missing_dll_or_damaged_runtime_is_a_logged_failure_and_no_instance(
     config, _ = single_config(self_contained[2]["SquareTrajectory"], tmp_path, {}, {}, 10,
                               system="windows")
     [unpacked] = (tmp_path / "unpacked").iterdir()
-    (unpacked / removed).unlink()
+    [gone] = [path for path in unpacked.glob(removed) if not path.name.endswith("_entry.py")]
+    shutil.rmtree(gone) if gone.is_dir() else gone.unlink()
     done = wine(windows_hosts[2], wine_path(config))
     assert done.returncode == 1, done.stdout[-2000:] + done.stderr[-3000:]
     assert f"SquareTrajectory (self-contained): {BROKEN[removed]}" in done.stderr, done.stderr
-    assert removed.rsplit("/", 1)[1] in done.stderr
+    assert gone.name.removesuffix("*") in done.stderr
     assert "Instantiate of alone failed" in done.stderr
 
 

@@ -8,6 +8,7 @@ from pathlib import Path
 import shutil
 import subprocess
 import tempfile
+import threading
 import zipfile
 
 from lxml import etree
@@ -103,13 +104,15 @@ def compile_layer(fmi_version: int, model_identifier: str, folder: Path, runtime
 
 #: Binaries compiled in this process, by what they were compiled of.
 _COMPILED: dict = {}
+_COMPILING = threading.Lock()
 
 
 def _compiled(key, compile_into) -> bytes:
-    if key not in _COMPILED:
-        with tempfile.TemporaryDirectory(prefix="layer_") as scratch:
-            _COMPILED[key] = compile_into(Path(scratch)).read_bytes()
-    return _COMPILED[key]
+    with _COMPILING:  # one compilation of each, whichever thread asks first
+        if key not in _COMPILED:
+            with tempfile.TemporaryDirectory(prefix="layer_") as scratch:
+                _COMPILED[key] = compile_into(Path(scratch)).read_bytes()
+        return _COMPILED[key]
 
 
 def _sources_digest() -> str:

@@ -3,10 +3,12 @@ and the Python it needs under ``resources/python/`` (see the package's documenta
 
 from __future__ import annotations
 
+from concurrent.futures import ThreadPoolExecutor
 import html
 import importlib.metadata
 import importlib.util
 import json
+import os
 from pathlib import Path
 from platform import python_version
 import py_compile
@@ -293,18 +295,18 @@ def make_all_self_contained(fmus_by_folder: dict, platforms=SYSTEMS) -> list[Pat
                          f"{', '.join(SYSTEMS)}, and linux is always one of them")
     runtime = PythonRuntime.of_this_interpreter()
     windows = WindowsRuntime.in_cache() if "windows" in platforms else None
-    made = []
-    with tempfile.TemporaryDirectory(prefix="runtimes_") as scratch:
-        archives = {}
-        for destination, fmus in fmus_by_folder.items():
-            for fmu in fmus:
-                requirements = requirements_of(fmu)
-                if requirements not in archives:
-                    archive = runtime_archive(runtime, requirements,
-                                              Path(scratch) / f"runtime{len(archives)}.zip")
-                    if windows is not None:  # both runtimes in the one archive each FMU copies
-                        windows.add_to(requirements, archive)
-                    archives[requirements] = archive
-                made.append(make_self_contained(fmu, Path(destination), runtime,
-                                                archives[requirements], windows))
-    return made
+    jobs = [(fmu, Path(destination), requirements_of(fmu))
+            for destination, fmus in fmus_by_folder.items() for fmu in fmus]
+    with tempfile.TemporaryDirectory(prefix="runtimes_") as scratch, \
+            ThreadPoolExecutor(os.cpu_count() or 1) as pool:  # zlib and gcc run beside the GIL
+
+        def archive(index: int, requirements) -> Path:
+            made = runtime_archive(runtime, requirements, Path(scratch) / f"runtime{index}.zip")
+            if windows is not None:  # both runtimes in the one archive each FMU copies
+                windows.add_to(requirements, made)
+            return made
+
+        needed = list(dict.fromkeys(requirements for _, _, requirements in jobs))
+        archives = dict(zip(needed, pool.map(archive, range(len(needed)), needed)))
+        return list(pool.map(lambda job: make_self_contained(job[0], job[1], runtime,
+                                                             archives[job[2]], windows), jobs))
