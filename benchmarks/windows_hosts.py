@@ -33,6 +33,7 @@ from datetime import datetime
 import json
 from pathlib import Path
 import re
+import shutil
 import statistics
 import subprocess
 import sys
@@ -129,7 +130,13 @@ def main(argv=None) -> int:
         wine = {"WINEPREFIX": str(folder / "prefix"), "WINEDEBUG": "-all",
                 "PATH": "/usr/bin:/bin", "HOME": str(folder), "LANG": "C.UTF-8",
                 "WINEDLLOVERRIDES": "mscoree,mshtml="}
-        subprocess.run(["wine", "cmd", "/c", "exit"], env=wine, capture_output=True)
+        (folder / "prefix").mkdir()
+        # the prefix's server and Wine's services, persistent and without our pipes (as the
+        # suite's fixture starts them: a service started by a run would hold its pipes)
+        subprocess.run([shutil.which("wineserver") or "/usr/lib/wine/wineserver64", "-p"],
+                       env=wine, check=True)
+        subprocess.run(["wine", "cmd", "/c", "exit"], env=wine, stdin=subprocess.DEVNULL,
+                       stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
         configurations = {}
         for version in (2, 3):
             package = build / "ssp" / SSP[version]
@@ -181,6 +188,8 @@ def main(argv=None) -> int:
             soak["seconds"] = time.perf_counter() - started
             report["soak"] = soak
         report["sizes_mb"] = _sizes(build, folder)
+        subprocess.run([shutil.which("wineserver") or "/usr/lib/wine/wineserver64", "-k"],
+                       env=wine)
     _print(report)
     if args.json:
         print(json.dumps(report, indent=2))

@@ -131,6 +131,23 @@ def test_a_missing_dll_or_damaged_runtime_is_a_logged_failure_and_no_instance(
     assert "Instantiate of alone failed" in done.stderr
 
 
+def test_a_truncated_standard_library_is_a_logged_failure_not_an_abort(
+        self_contained, windows_hosts, wine, tmp_path):
+    """``python313.zip`` cut to half (present, so the file checks pass): the embeddable
+    CPython's start would abort the process on it; the layer finds the zip's directory
+    missing first, names the zip, and the instance is NULL."""
+    config, _ = single_config(self_contained[2]["SquareTrajectory"], tmp_path, {}, {}, 10,
+                              system="windows")
+    [unpacked] = (tmp_path / "unpacked").iterdir()
+    standard_library = unpacked / "resources" / "python-windows" / "python313.zip"
+    data = standard_library.read_bytes()
+    standard_library.write_bytes(data[:len(data) // 2])
+    done = wine(windows_hosts[2], wine_path(config))
+    assert done.returncode == 1, done.stdout[-2000:] + done.stderr[-3000:]
+    assert "python313.zip is damaged (not a whole zip)" in done.stderr, done.stderr[-3000:]
+    assert "Instantiate of alone failed" in done.stderr
+
+
 def _table(stdout: str) -> np.ndarray:
     return np.array([[float(v) for v in row.split(",")] for row in stdout.splitlines()])
 

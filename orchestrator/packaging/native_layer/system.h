@@ -153,7 +153,7 @@ static inline int file_readable(const char *path)
 static inline FILE *file_open(const char *path)
 {
     wchar_t wide[2 * PATH_MAX];
-    return widened(path, wide, 2 * PATH_MAX) ? _wfopen(wide, L"r") : NULL;
+    return widened(path, wide, 2 * PATH_MAX) ? _wfopen(wide, L"rb") : NULL;
 }
 
 /* Whether path is absolute: a drive (C:/) or a UNC path (//server/share). */
