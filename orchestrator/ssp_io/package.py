@@ -37,10 +37,21 @@ def pack_ssp(fmu_folder: Path, destination: Path, source_folder: Path = SOURCE_F
             if not fmu.exists():
                 raise SystemStructureError(f"component {component.name}: {fmu} is missing; "
                                            "build the FMUs first")
-            archive.write(fmu, component.source)
+            archive.write(fmu, component.source, compress_type=_compression(fmu))
         for scenario in sorted((source_folder / "scenarios").glob("*.ssv")):
             archive.write(scenario, scenario.name)
     return destination
+
+
+def _compression(fmu: Path) -> int:
+    """How ``fmu`` goes into the package: stored where its own entries are mostly compressed
+    already (a self-contained FMU: deflating its 50-70 MB again saves nothing and takes
+    seconds, packing and unpacking), deflated otherwise (pythonfmu stores its entries)."""
+    with zipfile.ZipFile(fmu) as archive:
+        entries = archive.infolist()
+    size = sum(entry.file_size for entry in entries)
+    packed = sum(entry.compress_size for entry in entries)
+    return zipfile.ZIP_STORED if size and packed < 0.8 * size else zipfile.ZIP_DEFLATED
 
 
 def extract_ssp(package: Path, folder: Path) -> Path:
