@@ -2,12 +2,9 @@
  * compiled with -DFMI_VERSION=3.
  *
  * It declares the few FMI types it needs itself, loads each FMU's binary with dlopen (on
- * Windows, cross-compiled with mingw-w64: LoadLibraryW with no flags, as the FMI Library does;
- * FMI_HOST_LOADER=search: LoadLibraryExW with LOAD_LIBRARY_SEARCH_DEFAULT_DIRS, as a host
- * that hardens its DLL search does; FMI_HOST_LOADER=dll-directory:FOLDER: SetDllDirectoryW to
- * FOLDER first, as fmi4c does; FMI_HOST_PROCESS_STATE=1: print the working folder, the DLL
- * directory and PATH to stderr before the first load and after every instantiation, as
- * "process before: ..." and "process after: ...") and
+ * Windows, cross-compiled with mingw-w64: windows_loading.h, LoadLibraryW with no flags or a
+ * loader variant; with FMI_HOST_PROCESS_STATE=1 it prints "process after: ..." after every
+ * instantiation) and
  * drives the FMUs the way the project's master does in Jacobi mode: instantiate, set up,
  * set parameters, enter initialisation, exchange outputs to inputs until nothing changes,
  * exit initialisation, then at t_k = t0 + k h: read every output, record, set every input
@@ -31,48 +28,8 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#ifdef _WIN32 /* cross-compiled with mingw-w64: loads an FMU as the FMI Library does */
-#include <windows.h>
-#define RTLD_NOW 0
-#define RTLD_LOCAL 0
-/* What a DLL could change of the process: its working folder, DLL directory and PATH. */
-static void process_state(const char *when)
-{
-    if (getenv("FMI_HOST_PROCESS_STATE") == NULL) return;
-    wchar_t wide[2][2048] = {L"", L""};
-    char text[2][4096];
-    GetCurrentDirectoryW(2048, wide[0]);
-    GetDllDirectoryW(2048, wide[1]);
-    for (int i = 0; i < 2; i++)
-        WideCharToMultiByte(CP_UTF8, 0, wide[i], -1, text[i], sizeof text[i], NULL, NULL);
-    const char *path = getenv("PATH");
-    fprintf(stderr, "process %s: cwd=%s dll-directory=%s PATH=%s\n", when, text[0], text[1],
-            path ? path : "(none)");
-}
-
-static void *dlopen(const char *path, int flags)
-{
-    (void)flags;
-    static int loaded;
-    wchar_t wide[2048], folder[2048];
-    if (!MultiByteToWideChar(CP_UTF8, 0, path, -1, wide, 2048)) return NULL;
-    const char *loader = getenv("FMI_HOST_LOADER");
-    if (loader != NULL && strncmp(loader, "dll-directory:", 14) == 0) {
-        if (!MultiByteToWideChar(CP_UTF8, 0, loader + 14, -1, folder, 2048)
-                || !SetDllDirectoryW(folder)) return NULL;
-    }
-    if (!loaded++) process_state("before");
-    if (loader != NULL && strcmp(loader, "search") == 0)
-        return (void *)LoadLibraryExW(wide, NULL, LOAD_LIBRARY_SEARCH_DEFAULT_DIRS);
-    return (void *)LoadLibraryW(wide);
-}
-#define dlsym(library, name) ((void *)GetProcAddress((HMODULE)(library), name))
-static const char *dlerror(void)
-{
-    static char text[32];
-    snprintf(text, sizeof text, "Windows error %lu", (unsigned long)GetLastError());
-    return text;
-}
+#ifdef _WIN32
+#include "windows_loading.h"
 #else
 #include <dlfcn.h>
 #endif

@@ -27,8 +27,8 @@
  * --preload dlopens LIBRARY with RTLD_GLOBAL first: a host that links a libpython of its own
  * without starting it.  Exit codes: 0 done (NULL instances included), 1 a failed call, 2 usage.
  *
- * Cross-compiled with mingw-w64 (-static, -lpsapi) it is a Windows host: LoadLibraryW with no
- * flags, winpthreads' threads, the working set for the resident memory.
+ * Cross-compiled with mingw-w64 (-static, -lpsapi) it is a Windows host: loading as
+ * windows_loading.h does, winpthreads' threads, the working set for the resident memory.
  */
 #define _GNU_SOURCE
 #include <pthread.h>
@@ -37,26 +37,8 @@
 #include <stdlib.h>
 #include <string.h>
 #ifdef _WIN32
-#include <windows.h>
+#include "windows_loading.h"
 #include <psapi.h>
-#define RTLD_NOW 0
-#define RTLD_LOCAL 0
-#define RTLD_GLOBAL 0
-static void *dlopen(const char *path, int flags)
-{
-    (void)flags;
-    wchar_t wide[4096];
-    return MultiByteToWideChar(CP_UTF8, 0, path, -1, wide, 4096) ? (void *)LoadLibraryW(wide)
-                                                                   : NULL;
-}
-#define dlsym(library, name) ((void *)GetProcAddress((HMODULE)(library), name))
-#define dlclose(library) (!FreeLibrary((HMODULE)(library)))
-static const char *dlerror(void)
-{
-    static char text[32];
-    snprintf(text, sizeof text, "Windows error %lu", (unsigned long)GetLastError());
-    return text;
-}
 #else
 #include <dlfcn.h>
 #include <unistd.h>
