@@ -4,7 +4,7 @@ VENV ?= .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: install build run sweep study test test-fast bench clean
+.PHONY: install build run sweep study tune test test-fast bench clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -26,6 +26,12 @@ sweep: build
 # The study's grid (see orchestrator/sweeps/study.py): 440 runs of 42 s, about 21 minutes on 2 cores.
 study: build
 	$(BIN)/cosim study --seeds 10 --out study
+
+# The vibration study by optimization (see orchestrator/tuning/vibration_study.py): two FLS
+# searches of 100 trials and two constant-gain searches of 25, on 3 seeds: 750 runs of 42 s,
+# about 45 minutes on 2 cores.
+tune: build
+	$(BIN)/cosim tune-study --trials 100 --constant-trials 25 --seeds 3 --out tune
 
 # The suite runs on TEST_WORKERS processes (pytest-xdist; an idle worker takes tests another has
 # not started) and prints its 15 slowest tests: see the README's "Tests and FMI conformance".
@@ -55,4 +61,4 @@ bench: build
 	$(BIN)/python benchmarks/long_forms.py
 
 clean:
-	rm -rf build results sweep study .pytest_cache
+	rm -rf build results sweep study tune .pytest_cache

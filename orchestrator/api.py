@@ -392,3 +392,149 @@ def study(*, seeds: int = 10, ssp=None, build_dir=DEFAULT_BUILD_DIR, fmi_version
     if out is not None:
         write_study_summary(rows, out, seeds, stop_time)
     return _sweep_result(typed, tasks, condition_claims(typed), out)
+
+
+def _dimensions(vary, scale) -> list:
+    """``vary`` and ``scale`` of :func:`tune` as dimensions (parsed as the CLI's options)."""
+    from .tuning.search_space import parse_dimension
+
+    def bounds(spec):
+        spec = tuple(spec)
+        if len(spec) not in (2, 3) or (len(spec) == 3 and spec[2] not in ("log", "linear")):
+            raise ConfigurationError(f"{spec!r}: expected (low, high) or (low, high, 'log')")
+        return f"{spec[0]!r}:{spec[1]!r}" + (":log" if spec[2:] == ("log",) else "")
+
+    found = [parse_dimension(f"{name}={bounds(spec)}") for name, spec in (vary or {}).items()]
+    for names, spec in (scale or {}).items():
+        names = (names,) if isinstance(names, str) else tuple(names)
+        found.append(parse_dimension(f"{','.join(names)}={bounds(spec)}", scale=True))
+    return found
+
+
+def tune(scenario: str, *, objectives, vary: dict | None = None, scale: dict | None = None,
+         constraints=(), trials: int = 50, seeds: int = 5, overrides: dict | None = None,
+         ssp=None, build_dir=DEFAULT_BUILD_DIR, fmi_version: int = 2,
+         stop_time: float | None = None, step: float | None = None,
+         workers: int | None = None, scheduler: str | None = None, out=None, seed: int = 0,
+         progress: bool | None = False):
+    """Search tunable parameters of a scenario for the lowest objectives, on Dask.
+
+    Optuna's TPE sampler proposes each trial; a trial runs the noise seeds 1 … ``seeds``
+    (the same for every trial, so that two trials compare as a pair) and is judged by each
+    metric's mean over them, with its 95 % interval.
+
+    Parameters
+    ----------
+    scenario : str
+        A scenario id of the package.
+    objectives : str or sequence of str
+        One or two metrics (``rms_tracking_error``, ``rms_deflection``, ...), minimised.
+    vary : dict, optional
+        ``{"instance.parameter": (low, high)}`` or ``(low, high, "log")``: tunable Real
+        parameters and their ranges.
+    scale : dict, optional
+        ``{("instance.a", "instance.b"): (low, high[, "log"])}``: one factor g that multiplies
+        the scenario's values of these parameters together.
+    constraints : sequence of str
+        ``"metric<=value"`` or ``"metric>=value"``, on the trials' means.
+    trials : int
+        Trials in all (default 50; those already in ``out/trials.csv`` count).
+    seeds : int
+        Noise seeds per trial (default 5).
+    overrides : dict, optional
+        ``{"instance.parameter": value}`` for every run (as ``cosim tune --set``).
+    out : str or Path, optional
+        Stream ``out/runs.csv`` and ``out/trials.csv`` (a call again with the same ``out``
+        resumes) and write ``out/tune.json``, ``best.json``, ``summary.md`` and the figures
+        (default: a temporary folder, removed).
+    seed : int
+        The sampler's seed (default 0).
+    ssp, build_dir, fmi_version, stop_time, step, workers, scheduler, progress
+        As :func:`sweep`.
+
+    Returns
+    -------
+    TuneResult
+        ``trials``, ``best`` (empty when no trial is feasible), ``paper``, ``setup``,
+        ``folder``.
+
+    Raises
+    ------
+    ConfigurationError
+        Before any run: an unknown scenario, parameter or metric; a parameter that is not a
+        tunable Real one, the seed, or one also in ``overrides``; LO ≥ HI; a bound ≤ 0 of a
+        logarithmic range; a malformed constraint; ``trials`` or ``seeds`` below 1; an
+        output folder of another tune.  A trial whose runs fail (a divergent tuning) is a
+        row with its status and message, infeasible, and the search goes on.
+    KeyboardInterrupt
+        On Ctrl-C: every finished run and trial is in ``out``; a call again resumes.
+    """
+    import tempfile
+    from .master.scenario import claim_output
+    from .results import TuneResult
+    from .tuning.optimizer import run_tune
+    from .tuning.search_space import (TuneSetup, checked, checked_objectives,
+                                      parse_constraint)
+    from .tuning.tune_report import OUTPUTS, best_trials, paper_trial, typed_trials
+    from .tuning.tune_report import write_tune_report
+    package = package_path(ssp, build_dir, fmi_version)
+    (scenario,) = _known(package, scenario)
+    _at_least_one("trials", trials)
+    _at_least_one("seeds", seeds)
+    _at_least_one("workers", workers)
+    objectives = checked_objectives([objectives] if isinstance(objectives, str) else objectives)
+    constraints = tuple(parse_constraint(c) for c in constraints)
+    overrides = dict(overrides or {})
+    dimensions = tuple(checked(package, scenario, _dimensions(vary, scale), overrides))
+    setup = TuneSetup(scenario, dimensions, objectives, constraints, seeds, overrides,
+                      stop_time, step, seed)
+    with tempfile.TemporaryDirectory(prefix="cosim_tune_") as scratch:
+        folder = Path(scratch) if out is None else Path(out)
+        claim_output(folder, OUTPUTS, force=True)
+        rows = run_tune(package, setup, trials, folder, workers, scheduler, progress)
+        write_tune_report(rows, setup, folder)
+        typed = typed_trials(rows)
+    return TuneResult(typed, best_trials(typed, objectives), paper_trial(typed, dimensions),
+                      setup, None if out is None else Path(out))
+
+
+def tune_study(*, trials: int = 100, constant_trials: int = 25, seeds: int = 3, ssp=None,
+               build_dir=DEFAULT_BUILD_DIR, fmi_version: int = 2,
+               stop_time: float | None = None, workers: int | None = None,
+               scheduler: str | None = None, out="tune", progress: bool | None = False) -> dict:
+    """Could any tuning make the FLS suppress vibration?  The four tunes of
+    :mod:`.tuning.vibration_study` (the FLS with each filter over Ks and Kn, the same laws
+    with a constant gain g), their Pareto fronts compared pair by pair on the seeds.
+
+    Parameters
+    ----------
+    trials : int
+        Trials of each FLS search (default 100).
+    constant_trials : int
+        Trials of each constant-gain search (default 25; it varies one factor).
+    seeds : int
+        Noise seeds per trial (default 3).
+    out : str or Path
+        ``out/<search>/`` holds each tune (resumed); ``out/summary.md``, ``fronts.png`` and
+        ``hypervolume.png`` the comparison (default ``tune``).
+    ssp, build_dir, fmi_version, stop_time, workers, scheduler, progress
+        As :func:`sweep`.
+
+    Returns
+    -------
+    dict
+        ``{search: TuneResult}``.
+    """
+    from .sweeps.cluster import dask_client
+    from .tuning.vibration_study import run_searches, write_study_summary
+    _at_least_one("trials", trials)
+    _at_least_one("constant_trials", constant_trials)
+    out = Path(out)
+    options = dict(ssp=ssp, build_dir=build_dir, fmi_version=fmi_version, stop_time=stop_time,
+                   progress=progress)
+    package_path(ssp, build_dir, fmi_version)
+    with dask_client(workers, scheduler) as client:
+        results = run_searches(tune, out, trials, constant_trials, seeds,
+                               scheduler=client.scheduler.address, **options)
+    write_study_summary(results, out, seeds, stop_time)
+    return results

@@ -140,6 +140,51 @@ def _study(args) -> int:
     return 0
 
 
+def _tune(args) -> int:
+    from .api import tune
+    from .master.standalone import parse_assignments
+    from .tuning.search_space import parse_dimension
+    _at_least_one("--workers", args.workers)
+    dimensions = {"vary": [parse_dimension(text) for text in args.vary],
+                  "scale": [parse_dimension(text, scale=True) for text in args.scale]}
+    result = tune(args.scenario, objectives=args.objective,
+                  vary={d.name: (d.low, d.high, "log" if d.log else "linear")
+                        for d in dimensions["vary"]},
+                  scale={d.parameters: (d.low, d.high, "log" if d.log else "linear")
+                         for d in dimensions["scale"]},
+                  constraints=args.constraint, trials=args.trials, seeds=args.seeds,
+                  overrides=parse_assignments(args.set), ssp=args.ssp,
+                  build_dir=args.build_dir, fmi_version=args.fmi_version,
+                  stop_time=args.stop_time, step=args.step, workers=args.workers,
+                  scheduler=args.scheduler, out=args.out, seed=args.sampler_seed,
+                  progress=None)
+    summary = args.out / "summary.md"
+    print(f"{len(result.trials)} trials in {args.out / 'trials.csv'}; summary written to "
+          f"{summary}\n")
+    print(summary.read_text(encoding="utf-8").split("![")[0])
+    if not result.best:
+        unmet = ", ".join(args.constraint)
+        print(f"cosim: no trial is feasible{': none meets ' + unmet if unmet else ''}",
+              file=sys.stderr)
+        return 1
+    return 0
+
+
+def _tune_study(args) -> int:
+    from .api import tune_study
+    _at_least_one("--workers", args.workers)
+    results = tune_study(trials=args.trials, constant_trials=args.constant_trials,
+                         seeds=args.seeds, ssp=args.ssp, build_dir=args.build_dir,
+                         fmi_version=args.fmi_version, stop_time=args.stop_time,
+                         workers=args.workers, scheduler=args.scheduler, out=args.out,
+                         progress=None)
+    summary = args.out / "summary.md"
+    print(f"{sum(len(r.trials) for r in results.values())} trials in {args.out}; summary "
+          f"written to {summary}\n")
+    print(summary.read_text(encoding="utf-8").split("## The Pareto fronts")[0])
+    return 0
+
+
 def _simulate(args) -> int:
     from .master.standalone import parse_assignments, simulate_alone
     fmu = _built_fmu(args)
@@ -184,7 +229,7 @@ class _DefaultsOnceFormatter(argparse.ArgumentDefaultsHelpFormatter):
     (an option whose default is None says what that means, e.g. "(default: one per core)")."""
 
     def _get_help_string(self, action):
-        if "(default:" in (action.help or ""):
+        if "(default:" in (action.help or "") or action.required:
             return action.help
         return super()._get_help_string(action)
 
@@ -240,9 +285,9 @@ def make_parser() -> argparse.ArgumentParser:
                              help="root folder of the build products")
         add_version_option(command)
 
-    def add_dask_options(command):
-        command.add_argument("--seeds", type=int, default=10,
-                             help="noise seeds 1..N per combination")
+    def add_dask_options(command, seeds=10, per="combination"):
+        command.add_argument("--seeds", type=int, default=seeds,
+                             help=f"noise seeds 1..N per {per}")
         command.add_argument("--workers", type=int, default=None,
                              help="worker processes of the local Dask cluster (default: one per "
                                   "core)")
@@ -334,6 +379,61 @@ def make_parser() -> argparse.ArgumentParser:
                             "adaptation_distributions.png")
     add_package_option(study)
     study.set_defaults(handler=_study)
+
+    tuning = commands.add_parser(
+        "tune", formatter_class=formatter,
+        help="search tunable parameters of a scenario for the lowest metrics on Dask "
+             "(Optuna's TPE), every trial on the same noise seeds; trials.csv, best.json, "
+             "summary.md and figures in OUT")
+    tuning.add_argument("scenario", help="a scenario id (see 'cosim list')")
+    tuning.add_argument("--vary", action="append", default=[],
+                        metavar="INSTANCE.PARAMETER=LO:HI[:log]",
+                        help="a tunable Real parameter and its range (':log': searched on a "
+                             "logarithmic scale); repeatable (default: none)")
+    tuning.add_argument("--scale", action="append", default=[],
+                        metavar="INSTANCE.A,INSTANCE.B=LO:HI[:log]",
+                        help="one factor g in [LO, HI] multiplying the scenario's values of "
+                             "these tunable parameters together (e.g. "
+                             "controller.Kp,controller.Kd=0.2:20:log: the PD gains scaled "
+                             "by g); repeatable (default: none)")
+    tuning.add_argument("--objective", action="append", required=True, metavar="METRIC",
+                        help="a metric to minimise (a key of metrics.json, e.g. "
+                             "rms_tracking_error); give two for their Pareto front")
+    tuning.add_argument("--constraint", action="append", default=[],
+                        metavar="METRIC<=VALUE",
+                        help="a bound on a metric's mean over the seeds (<= or >=); a tune "
+                             "in which no trial meets it exits 1; repeatable (default: none)")
+    tuning.add_argument("--trials", type=int, default=50,
+                        help="trials in all (those already in OUT/trials.csv count)")
+    add_dask_options(tuning, seeds=5, per="trial (the same for every trial)")
+    tuning.add_argument("--step", type=float, default=None,
+                        help="communication step [s] (default: the SSD's, 1 ms)")
+    tuning.add_argument("--set", action="append", default=[], metavar="INSTANCE.PARAMETER=VALUE",
+                        help="a parameter for every run, after the scenario's; repeatable "
+                             "(default: none)")
+    tuning.add_argument("--sampler-seed", type=int, default=0,
+                        help="seed of the optimizer's random choices")
+    tuning.add_argument("--out", type=Path, required=True,
+                        help="folder of tune.json, trials.csv and runs.csv (resumed when "
+                             "present), best.json, summary.md and the figures")
+    add_package_option(tuning)
+    tuning.set_defaults(handler=_tune)
+
+    tune_study = commands.add_parser(
+        "tune-study", formatter_class=formatter,
+        help="could any tuning make the FLS suppress vibration? Pareto fronts of RMS tracking "
+             "error against RMS tip deflection for fls-lqg-ekf and fls-lqg-flaekf over Ks, Kn, "
+             "against the same laws with a constant gain, on the same seeds; verdicts at 95 %%")
+    tune_study.add_argument("--trials", type=int, default=100,
+                            help="trials of each FLS search (resumed when OUT holds some)")
+    tune_study.add_argument("--constant-trials", type=int, default=25,
+                            help="trials of each constant-gain search")
+    add_dask_options(tune_study, seeds=3, per="trial (the same for every trial)")
+    tune_study.add_argument("--out", type=Path, default=Path("tune"),
+                            help="folder of the four tunes (OUT/<search>/), summary.md, "
+                                 "fronts.png, hypervolume.png")
+    add_package_option(tune_study)
+    tune_study.set_defaults(handler=_tune_study)
 
     animating = commands.add_parser("animate", formatter_class=formatter,
                                     help="animate the arm of a run from RESULTS_DIR/results.csv "

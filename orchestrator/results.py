@@ -1,4 +1,5 @@
-"""What a run, a sweep and a study give back: :class:`RunResult` and :class:`SweepResult`.
+"""What a run, a sweep, a study and a tune give back: :class:`RunResult`, :class:`SweepResult`
+and :class:`TuneResult`.
 
 The recorded signals and the sweep's runs are numpy structured arrays (one named field per
 column, units in ``dtype.metadata["units"]`` and :attr:`RunResult.units`); ``to_pandas()``
@@ -194,3 +195,34 @@ class SweepResult:
             Where pandas is not installed.
         """
         return _data_frame(self.table, {})
+
+
+@dataclass
+class TuneResult:
+    """The trials of a tune and its best.
+
+    Attributes
+    ----------
+    trials : list of dict
+        One per trial, in trial order, the columns of ``trials.csv`` typed: ``trial`` (int),
+        ``status``, ``error``, ``feasible`` (bool), each dimension's value, the parameters the
+        factors set, the objectives' and constrained metrics' 95 % intervals
+        (``<metric>_ci_low``, ``<metric>_ci_high``), every metric's mean over the seeds and
+        ``wall_time`` (None where a value is missing).
+    best : list of dict
+        The feasible trial of the lowest mean (one objective) or the Pareto front of the
+        means (two), as in ``trials``; empty when no trial is feasible.
+    paper : dict or None
+        Trial 0 when it ran the scenario's own values (inside every range).
+    setup : TuneSetup
+        What was searched, for what, on which seeds.
+    folder : Path or None
+        Where ``trials.csv``, ``runs.csv``, ``best.json``, ``summary.md`` and the figures
+        were written; None when kept in memory.
+    """
+
+    trials: list
+    best: list
+    paper: dict | None
+    setup: object
+    folder: Path | None = None

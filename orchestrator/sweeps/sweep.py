@@ -23,6 +23,7 @@ from ..reporting.metrics import METRIC_NAMES
 from ..master.extraction import stored
 from ..master.scenario import simulate_scenario
 from ..master.standalone import parse_value
+from .cluster import dask_client
 
 SEED_PARAMETER = "plant.seed"
 STATUS_COLUMNS = ("status", "status_time", "error")
@@ -184,9 +185,7 @@ def run_sweep(package: Path, tasks: list, out: Path | None, stop_time=None, step
         With ``out``, the rows of ``runs.csv`` as text; without, the rows as the runs gave
         them (typed, the ``runs.csv`` columns only), in the order they finished.
     """
-    from dask.distributed import Client, LocalCluster, as_completed
-
-    from ..master.concurrent_runs import default_workers
+    from dask.distributed import as_completed
 
     varied_names = [name for name, _ in tasks[0].varied] if tasks else []
     conditions = any(t.condition for t in tasks)
@@ -200,14 +199,7 @@ def run_sweep(package: Path, tasks: list, out: Path | None, stop_time=None, step
         done = runs.finished()
     pending = [t for t in tasks if t.key not in done]
     if pending:
-        cluster = None
-        if scheduler is None:
-            # dashboard_address=None does not disable the dashboard (dask/distributed#8136):
-            # a random port, so that a second cluster does not warn that 8787 is in use.
-            cluster = LocalCluster(n_workers=workers or default_workers(), threads_per_worker=1,
-                                   processes=True, dashboard_address=":0")
-        client = Client(scheduler or cluster)
-        try:
+        with dask_client(workers, scheduler) as client:
             payload = client.scatter(Path(package).read_bytes(), broadcast=True)
             futures = [client.submit(run_task, payload, task, stop_time, step, pure=False)
                        for task in pending]
@@ -222,8 +214,4 @@ def run_sweep(package: Path, tasks: list, out: Path | None, stop_time=None, step
                     workers_file.append(row)
                 bar.update(1)
             bar.close()
-        finally:
-            client.close()
-            if cluster is not None:
-                cluster.close()
     return kept if runs is None else runs.rows()
