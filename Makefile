@@ -49,6 +49,8 @@ bench: build
 	$(BIN)/python benchmarks/controller_step.py
 	$(BIN)/python benchmarks/scenario.py
 	$(BIN)/python benchmarks/sweep.py
+	$(BIN)/python benchmarks/tune.py
+	$(BIN)/python benchmarks/tune_samplers.py
 	$(BIN)/python benchmarks/fmi3_twins.py
 	$(BIN)/python benchmarks/cli_startup.py
 	$(BIN)/python benchmarks/run_overhead.py

@@ -147,6 +147,10 @@ def _tune(args) -> int:
     _at_least_one("--workers", args.workers)
     dimensions = {"vary": [parse_dimension(text) for text in args.vary],
                   "scale": [parse_dimension(text, scale=True) for text in args.scale]}
+    names = [p for found in dimensions.values() for d in found for p in d.parameters]
+    twice = sorted({n for n in names if names.count(n) > 1})
+    if twice:
+        raise ValueError(f"{', '.join(twice)} is varied twice")
     result = tune(args.scenario, objectives=args.objective,
                   vary={d.name: (d.low, d.high, "log" if d.log else "linear")
                         for d in dimensions["vary"]},

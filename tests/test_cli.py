@@ -104,8 +104,8 @@ def _help_entries():
     for command, each in parsers.items():
         for action in each._actions:
             has_default = action.option_strings or action.nargs in ("?", "*")
-            if not has_default or action.default is argparse.SUPPRESS:
-                continue  # a required positional, -h, the subcommands
+            if not has_default or action.default is argparse.SUPPRESS or action.required:
+                continue  # a required positional or option, -h, the subcommands
             formatter = each.formatter_class(prog=each.prog, width=1000)
             formatter.add_argument(action)
             yield command, action.dest, " ".join(formatter.format_help().split())

@@ -13,6 +13,8 @@ from scipy import stats
 from .search_space import TUNABLE_METRICS
 
 COMPLETED = "completed"
+#: A failed trial's message in trials.csv, at most (the run's whole message is in runs.csv).
+MESSAGE_LENGTH = 400
 
 
 def trial_columns(dimensions, objectives, constraints) -> list[str]:
@@ -76,9 +78,9 @@ def trial_row(number: int, values: dict, dimensions, runs, objectives, constrain
             row |= dimension.overrides(values[dimension.name])
     failed = [r for r in runs if r["status"] != COMPLETED]
     if failed:
-        message = str(failed[0].get("error") or "").strip().splitlines()
+        message = " ".join(line.strip() for line in str(failed[0].get("error") or "").splitlines())
         row |= {"status": failed[0]["status"], "feasible": False,
-                "error": f"seed {failed[0]['seed']}: {message[0] if message else ''}"}
+                "error": f"seed {failed[0]['seed']}: {message[:MESSAGE_LENGTH]}"}
     else:
         row |= {"status": COMPLETED, "error": ""}
     for metric in TUNABLE_METRICS:

@@ -131,7 +131,8 @@ def hypervolume_by_trial(trials, objectives, reference) -> np.ndarray:
     return np.array(found)
 
 
-def _pyplot():
+def pyplot():
+    """matplotlib's pyplot, drawing to files (Agg)."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -153,7 +154,7 @@ def _errors(trials, metric):
 
 
 def _objective_figure(trials, tune, out):
-    plt = _pyplot()
+    plt = pyplot()
     feasible = [t for t in trials if t["feasible"]]
     paper = paper_trial(trials, tune.dimensions)
     figure, axes = plt.subplots(len(tune.objectives), 1, squeeze=False,
@@ -176,19 +177,20 @@ def _objective_figure(trials, tune, out):
         axis.grid(alpha=0.3)
         axis.legend(fontsize=7)
     axes[-1, 0].set_xlabel("trial")
-    return _save(figure, out, FIGURES[0])
+    return save_figure(figure, out, FIGURES[0])
 
 
-def _save(figure, out, name):
+def save_figure(figure, out: Path, name: str) -> Path:
+    """Save ``figure`` as ``out/name`` (laid out, 100 dpi), close it; returns the path."""
     figure.tight_layout()
     path = out / name
     figure.savefig(path, dpi=100)
-    _pyplot().close(figure)
+    pyplot().close(figure)
     return path
 
 
 def _surface_figure(trials, tune, out):
-    plt = _pyplot()
+    plt = pyplot()
     feasible = [t for t in trials if t["feasible"]]
     metric = tune.objectives[0]
     paper = paper_trial(trials, tune.dimensions)
@@ -225,11 +227,11 @@ def _surface_figure(trials, tune, out):
     axis.set_xlabel(x_dim.name)
     axis.set_title(f"{tune.scenario}: {metric}", fontsize=9)
     axis.legend(fontsize=7)
-    return _save(figure, out, FIGURES[1])
+    return save_figure(figure, out, FIGURES[1])
 
 
 def _pareto_figure(trials, tune, out):
-    plt = _pyplot()
+    plt = pyplot()
     a, b = tune.objectives
     feasible = [t for t in trials if t["feasible"]]
     front = best_trials(trials, tune.objectives)
@@ -248,11 +250,11 @@ def _pareto_figure(trials, tune, out):
     axis.set_title(f"{tune.scenario}: {len(front)} trials on the front", fontsize=9)
     axis.grid(alpha=0.3)
     axis.legend(fontsize=7)
-    return _save(figure, out, FIGURES[2])
+    return save_figure(figure, out, FIGURES[2])
 
 
 def _hypervolume_figure(trials, tune, out, reference):
-    plt = _pyplot()
+    plt = pyplot()
     figure, axis = plt.subplots(figsize=(6.5, 3.5))
     axis.plot([t["trial"] for t in trials], hypervolume_by_trial(trials, tune.objectives,
                                                                  reference))
@@ -261,7 +263,7 @@ def _hypervolume_figure(trials, tune, out, reference):
     axis.set_title("hypervolume of the feasible trials so far (reference: the worst feasible "
                    "mean of each objective)", fontsize=8)
     axis.grid(alpha=0.3)
-    return _save(figure, out, FIGURES[3])
+    return save_figure(figure, out, FIGURES[3])
 
 
 def _fmt(trial, metric) -> str:
@@ -316,8 +318,8 @@ def write_tune_report(rows, tune, out: Path) -> Path:
     best = best_trials(trials, tune.objectives)
     paper = paper_trial(trials, tune.dimensions)
     if not best:
-        lines += ["**No trial is feasible**" + (f": none meets {', '.join(map(str, tune.constraints))}."
-                                                 if tune.constraints else "."), ""]
+        unmet = ", ".join(map(str, tune.constraints))
+        lines += ["**No trial is feasible**" + (f": none meets {unmet}." if unmet else "."), ""]
     else:
         title = "Best trial" if len(tune.objectives) == 1 else "The Pareto front (means)"
         lines += [f"## {title}", "", *trial_table(best, tune), ""]

@@ -37,7 +37,7 @@ from ..reporting.adaptation_report import BAND
 from ..reporting.metrics import DEFLECTION_DEFINITIONS, LAMBDA_SET_SHARES
 from .optimizer import trial_tasks
 from .trials import COMPLETED
-from .tune_report import hypervolume_by_trial
+from .tune_report import hypervolume_by_trial, pyplot, save_figure
 
 OBJECTIVES = ("rms_tracking_error", "rms_deflection")
 KS, KN = (1.0, 100.0, "log"), (0.5, 500.0, "log")
@@ -70,7 +70,8 @@ PAIRS = (("fls-lqg-ekf", "constant-gain-ekf"), ("fls-lqg-flaekf", "constant-gain
 
 
 def run_searches(tune, out: Path, trials: int, constant_trials: int, seeds: int, **options):
-    """Run the four tunes into ``out/<search>/`` with :func:`..api.tune`; ``{folder: TuneResult}``."""
+    """Run the four tunes into ``out/<search>/`` with :func:`..api.tune`; returns
+    ``{folder: TuneResult}``."""
     return {s.folder: tune(s.scenario, objectives=OBJECTIVES, vary=s.vary, scale=s.scale,
                            trials=trials if s.fls else constant_trials, seeds=seeds,
                            out=out / s.folder, **options)
@@ -120,10 +121,7 @@ def _gain(trial) -> float:
 
 
 def _figure(results, out: Path) -> Path:
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    figure, axes = plt.subplots(1, len(PAIRS), figsize=(6 * len(PAIRS), 5))
+    figure, axes = pyplot().subplots(1, len(PAIRS), figsize=(6 * len(PAIRS), 5))
     for axis, (fls_name, constant_name) in zip(axes, PAIRS):
         for name, colour in ((fls_name, "tab:blue"), (constant_name, "tab:orange")):
             result = results[name]
@@ -144,11 +142,7 @@ def _figure(results, out: Path) -> Path:
         axis.set_yscale("log")
         axis.grid(alpha=0.3, which="both")
         axis.legend(fontsize=7)
-    figure.tight_layout()
-    path = out / "fronts.png"
-    figure.savefig(path, dpi=100)
-    plt.close(figure)
-    return path
+    return save_figure(figure, out, "fronts.png")
 
 
 def _references(results) -> dict:
@@ -164,10 +158,7 @@ def _references(results) -> dict:
 
 
 def _hypervolume_figure(results, references, out: Path) -> Path:
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    figure, axes = plt.subplots(1, len(PAIRS), figsize=(6 * len(PAIRS), 3.5))
+    figure, axes = pyplot().subplots(1, len(PAIRS), figsize=(6 * len(PAIRS), 3.5))
     for axis, pair in zip(axes, PAIRS):
         for name in pair:
             trials = results[name].trials
@@ -177,11 +168,7 @@ def _hypervolume_figure(results, references, out: Path) -> Path:
         axis.set_ylabel("hypervolume [m²]")
         axis.grid(alpha=0.3)
         axis.legend(fontsize=7)
-    figure.tight_layout()
-    path = out / "hypervolume.png"
-    figure.savefig(path, dpi=100)
-    plt.close(figure)
-    return path
+    return save_figure(figure, out, "hypervolume.png")
 
 
 def _millimetres(value) -> str:
@@ -253,7 +240,8 @@ def write_study_summary(results, out: Path, seeds: int, stop_time) -> Path:
             f"{len(strict_fls)}.")
     lines += ["## Verdict at 95 %", "", *(f"- {v}" for v in verdicts), ""]
     lines += ["## The Pareto fronts (means over the seeds)", "",
-              f"λ's nominal band is {BAND}; \"time above 1/4\" is the time λ spends above it, and "
+              f"λ's nominal band is {BAND}; \"time above 1/4\" is the time λ spends above it, "
+              "and "
               "each output set's column the time share it fires most strongly.", ""]
     for name, result in results.items():
         paper = result.paper
