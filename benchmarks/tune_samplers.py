@@ -10,8 +10,10 @@ found.  Every method is run with ``--replicates`` seeds of its own; trials are e
 at a time (the cluster's workers), as the tune keeps as many in flight.  DE has no
 two-objective form and is left out there.
 
-    python benchmarks/tune_samplers.py [--ssp build/ssp/FlexibleRobot.ssp] [--trials 30]
-                                       [--seeds 2] [--stop-time 5] [--replicates 3]
+    python benchmarks/tune_samplers.py [--ssp build/ssp/FlexibleRobot.ssp] [--trials 24]
+                                       [--seeds 2] [--stop-time 3] [--replicates 2]
+
+About 8 minutes on 2 cores with the defaults.
 """
 
 import argparse
@@ -54,7 +56,7 @@ class Evaluator:
 def _optuna(evaluate, dimensions, objectives, trials, seed, kind):
     search = Search(dimensions, objectives, (), seed)
     if kind != "tpe":  # the same study, another sampler
-        sampler = (optuna.samplers.NSGAIISampler(seed=seed, population_size=10) if kind == "nsga2"
+        sampler = (optuna.samplers.NSGAIISampler(seed=seed, population_size=8) if kind == "nsga2"
                    else optuna.samplers.RandomSampler(seed=seed))
         search.ask = lambda: _asked(search, sampler)
     found = []
@@ -87,7 +89,7 @@ def _differential_evolution(evaluate, dimensions, objective, trials, seed):
         found.extend(rows)
         return [r[objective] if r["feasible"] else 1e3 for r in rows]
 
-    population = 5  # × 2 dimensions = 10 a generation: 3 generations in 30 trials
+    population = 4  # × 2 dimensions = 8 a generation: 3 generations in 24 trials
     differential_evolution(lambda x: 0.0, bounds, popsize=population,
                            maxiter=max(0, trials // (population * len(dimensions)) - 1),
                            seed=seed, polish=False, updating="deferred", workers=in_batches,
@@ -98,10 +100,10 @@ def _differential_evolution(evaluate, dimensions, objective, trials, seed):
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--ssp", type=Path, default=Path("build/ssp/FlexibleRobot.ssp"))
-    parser.add_argument("--trials", type=int, default=30)
+    parser.add_argument("--trials", type=int, default=24)
     parser.add_argument("--seeds", type=int, default=2)
-    parser.add_argument("--stop-time", type=float, default=5.0)
-    parser.add_argument("--replicates", type=int, default=3)
+    parser.add_argument("--stop-time", type=float, default=3.0)
+    parser.add_argument("--replicates", type=int, default=2)
     args = parser.parse_args()
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     dimensions = checked(args.ssp, SCENARIO, _dimensions(

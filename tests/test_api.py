@@ -79,13 +79,21 @@ def _typed(text, column):
 
 
 def test_a_sweep_equals_the_commands_runs_csv(ssp_package, tmp_path):
+    from dask.distributed import LocalCluster
+    with LocalCluster(n_workers=2, threads_per_worker=1, dashboard_address=":0") as cluster:
+        _sweeps_of_the_command_and_the_api_agree(ssp_package, tmp_path, cluster.scheduler_address)
+
+
+def _sweeps_of_the_command_and_the_api_agree(ssp_package, tmp_path, scheduler):
+    """The three sweeps share one cluster (``--scheduler``), so that none waits for its own to
+    start."""
     assert main(["sweep", "lqg-ekf,lqg-flaekf", "--seeds", "2", "--vary",
-                 "controller.Ks=10,15", "--stop-time", str(STOP), "--workers", "2", "--ssp",
-                 str(ssp_package), "--out", str(tmp_path)]) == 0
+                 "controller.Ks=10,15", "--stop-time", str(STOP), "--scheduler", scheduler,
+                 "--ssp", str(ssp_package), "--out", str(tmp_path)]) == 0
     with open(tmp_path / "runs.csv", newline="", encoding="utf-8") as stream:
         written = {row["key"]: row for row in csv.DictReader(stream)}
     result = cosim.sweep(["lqg-ekf", "lqg-flaekf"], seeds=2, vary={"controller.Ks": [10, 15]},
-                         stop_time=STOP, workers=2, ssp=ssp_package)
+                         stop_time=STOP, scheduler=scheduler, ssp=ssp_package)
     assert result.folder is None and len(result.runs) == len(written) == 8
     assert [r["key"] for r in result.runs] == [t.key for t in sweep_tasks(
         ["lqg-ekf", "lqg-flaekf"], 2, {"controller.Ks": [10, 15]})]  # in task order
@@ -104,7 +112,8 @@ def test_a_sweep_equals_the_commands_runs_csv(ssp_package, tmp_path):
     assert [c for c, *_ in result.claims] == ["The FLAEKF is better than the EKF"]
     # With out=, the rows come back from runs.csv, typed the same.
     kept = cosim.sweep(["lqg-ekf", "lqg-flaekf"], seeds=2, vary={"controller.Ks": [10, 15]},
-                       stop_time=STOP, workers=2, ssp=ssp_package, out=tmp_path / "api")
+                       stop_time=STOP, scheduler=scheduler, ssp=ssp_package,
+                       out=tmp_path / "api")
     assert kept.folder == tmp_path / "api" and (kept.folder / "summary.md").exists()
     untimed = [{k: v for k, v in r.items() if k not in TIMING} for r in result.runs]
     assert [{k: v for k, v in r.items() if k not in TIMING} for r in kept.runs] == untimed

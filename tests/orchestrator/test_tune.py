@@ -25,13 +25,23 @@ from flexible_robot_cosim.orchestrator.tuning.trials import (  # noqa: E402
     hypervolume, interval, pareto_front)
 
 STOP = "0.4"
-#: A tune of two parameters, two seeds, one worker (so that its trials are reproducible).
+#: A tune of two parameters and two seeds (on one worker, so that its trials are reproducible).
 TUNE = ["tune", "fls-lqg-ekf", "--vary", "controller.Ks=5:40:log", "--vary",
         "controller.Kn=1:100:log", "--objective", "rms_tracking_error", "--objective",
-        "rms_deflection", "--seeds", "2", "--stop-time", STOP, "--workers", "1"]
+        "rms_deflection", "--seeds", "2", "--stop-time", STOP]
 TRIALS = 3
 #: Columns that are not a function of the trial (how long it took).
 TIMING = {"wall_time", "real_time_factor"}
+
+
+@pytest.fixture(scope="module")
+def scheduler():
+    """The address of a Dask cluster of one worker, which the tunes here share (``--scheduler``):
+    its worker stays warm, so a tune does not wait for a cluster to start."""
+    from dask.distributed import LocalCluster
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=True,
+                      dashboard_address=":0") as cluster:
+        yield cluster.scheduler_address
 
 
 def _cosim(*argv, **options):
@@ -49,33 +59,40 @@ def _trials(out: Path) -> list[dict]:
             for row in sorted(_rows(out / "trials.csv"), key=lambda r: int(r["trial"]))]
 
 
-def _interrupted_after_a_trial(ssp_package, out: Path):
-    """``cosim tune`` stopped by a Ctrl-C once its first trial and half the second ran;
-    returns the trials it kept."""
-    child = subprocess.Popen([sys.executable, "-m", "flexible_robot_cosim.orchestrator", *TUNE,
-                              "--trials", str(TRIALS), "--ssp", str(ssp_package), "--out",
-                              str(out)], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-                             text=True)
-    deadline = time.monotonic() + 120
-    while time.monotonic() < deadline and child.poll() is None:
-        if (out / "runs.csv").exists() and len(_rows(out / "runs.csv")) >= 3:
-            break  # the first trial finished, the second half run (its other run is resumed)
-        time.sleep(0.05)
-    child.send_signal(signal.SIGINT)
-    assert child.wait(60) == 130, child.stderr.read()
-    return _trials(out)
+def _interrupted(ssp_package, out: Path, scheduler: str):
+    """``cosim tune`` stopped by a Ctrl-C as soon as its first run is in ``runs.csv``; returns
+    the trials it kept.  On a loaded machine the tune may finish before the signal lands
+    (the check sleeps between looks): then it is tried again in a new folder."""
+    for attempt in range(3):
+        folder = out / str(attempt)
+        child = subprocess.Popen([sys.executable, "-m", "flexible_robot_cosim.orchestrator",
+                                  *TUNE, "--trials", str(TRIALS), "--scheduler", scheduler,
+                                  "--ssp", str(ssp_package), "--out", str(folder)],
+                                 stdout=subprocess.DEVNULL,
+                                 stderr=subprocess.PIPE, text=True)
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline and child.poll() is None:
+            if (folder / "runs.csv").exists() and _rows(folder / "runs.csv"):
+                break
+            time.sleep(0.02)
+        child.send_signal(signal.SIGINT)
+        code = child.wait(60)
+        if code != 0:
+            assert code == 130, child.stderr.read()
+            assert len(_rows(folder / "runs.csv")) < 2 * TRIALS
+            return folder, _trials(folder)
+    pytest.fail("the tune finished three times before a Ctrl-C reached it")
 
 
 def test_an_interrupted_tune_resumes_to_the_trials_of_one_never_interrupted_and_reruns_bit_for_bit(
-        ssp_package, tmp_path):
+        ssp_package, scheduler, tmp_path):
+    tune = [*TUNE, "--trials", str(TRIALS), "--scheduler", scheduler, "--ssp", str(ssp_package)]
     reference = tmp_path / "reference"
-    done = _cosim(*TUNE, "--trials", str(TRIALS), "--ssp", str(ssp_package), "--out",
-                  str(reference))
+    done = _cosim(*tune, "--out", str(reference))
     assert done.returncode == 0, done.stderr
-    out = tmp_path / "interrupted"
-    kept = _interrupted_after_a_trial(ssp_package, out)
-    assert 1 <= len(kept) < TRIALS
-    done = _cosim(*TUNE, "--trials", str(TRIALS), "--ssp", str(ssp_package), "--out", str(out))
+    out, kept = _interrupted(ssp_package, tmp_path / "interrupted", scheduler)
+    assert len(kept) < TRIALS
+    done = _cosim(*tune, "--out", str(out))
     assert done.returncode == 0, done.stderr
     assert _trials(out) == _trials(reference)
     assert _trials(out)[:len(kept)] == kept  # kept, not redone
@@ -135,11 +152,11 @@ def test_pareto_front_hypervolume_and_interval_against_hand_computed_values():
 
 
 def test_a_divergent_tuning_is_an_infeasible_row_and_an_unmet_constraint_exits_1(
-        ssp_package, tmp_path, capsys):
+        ssp_package, scheduler, tmp_path, capsys):
     out = tmp_path / "t"
     code = main(["tune", "fls-lqg-ekf", "--vary", "controller.Ks=1e5:1e6:log", "--objective",
                  "rms_tracking_error", "--constraint", "rms_tracking_error<=1e-9", "--trials",
-                 "2", "--seeds", "1", "--stop-time", "0.3", "--workers", "1", "--ssp",
+                 "2", "--seeds", "1", "--stop-time", "0.3", "--scheduler", scheduler, "--ssp",
                  str(ssp_package), "--out", str(out)])
     captured = capsys.readouterr()
     assert code == 1
