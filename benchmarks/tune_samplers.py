@@ -11,9 +11,9 @@ at a time (the cluster's workers), as the tune keeps as many in flight.  DE has 
 two-objective form and is left out there.
 
     python benchmarks/tune_samplers.py [--ssp build/ssp/FlexibleRobot.ssp] [--trials 24]
-                                       [--seeds 2] [--stop-time 3] [--replicates 2]
+                                       [--seeds 2] [--stop-time 3] [--replicates 5]
 
-About 8 minutes on 2 cores with the defaults.
+About 10 minutes on 2 cores with the defaults.
 """
 
 import argparse
@@ -103,7 +103,7 @@ def main():
     parser.add_argument("--trials", type=int, default=24)
     parser.add_argument("--seeds", type=int, default=2)
     parser.add_argument("--stop-time", type=float, default=3.0)
-    parser.add_argument("--replicates", type=int, default=2)
+    parser.add_argument("--replicates", type=int, default=5)
     args = parser.parse_args()
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     dimensions = checked(args.ssp, SCENARIO, _dimensions(

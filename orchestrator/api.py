@@ -492,7 +492,7 @@ def tune(scenario: str, *, objectives, vary: dict | None = None, scale: dict | N
         folder = Path(scratch) if out is None else Path(out)
         claim_output(folder, OUTPUTS, force=True)
         rows = run_tune(package, setup, trials, folder, workers, scheduler, progress)
-        write_tune_report(rows, setup, folder)
+        write_tune_report(rows, setup, folder, package)
         typed = typed_trials(rows)
     return TuneResult(typed, best_trials(typed, objectives), paper_trial(typed, dimensions),
                       setup, None if out is None else Path(out))

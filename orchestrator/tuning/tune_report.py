@@ -66,10 +66,11 @@ def best_trials(trials, objectives) -> list[dict]:
     return [feasible[i] for i in front]
 
 
-def run_command(scenario: str, trial: dict, dimensions, settings: dict, stop_time,
+def run_command(scenario: str, trial: dict, dimensions, settings: dict, stop_time, package,
                 seed: int = 1) -> str:
-    """The ``cosim run`` command that runs ``trial`` on noise seed ``seed``."""
-    words = ["cosim", "run", scenario]
+    """The ``cosim run`` command that runs ``trial`` of a tune of ``package`` on noise seed
+    ``seed``."""
+    words = ["cosim", "run", scenario, "--ssp", str(package)]
     for name, value in {**settings, **parameters_of(trial, dimensions),
                         SEED_PARAMETER: seed}.items():
         words += ["--set", f"{name}={value!r}"]
@@ -87,7 +88,7 @@ def parameters_of(trial: dict, dimensions) -> dict:
     return found
 
 
-def _entry(trial, tune) -> dict:
+def _entry(trial, tune, package) -> dict:
     return {"trial": trial["trial"],
             "parameters": parameters_of(trial, tune.dimensions),
             "dimensions": {d.name: trial[d.name] for d in tune.dimensions},
@@ -96,10 +97,10 @@ def _entry(trial, tune) -> dict:
                            for m in tune.objectives},
             "metrics": {m: _finite(trial.get(m)) for m in METRIC_NAMES if m in trial},
             "command": run_command(tune.scenario, trial, tune.dimensions, tune.settings,
-                                   tune.stop_time)}
+                                   tune.stop_time, package)}
 
 
-def write_best(trials, tune, out: Path) -> Path:
+def write_best(trials, tune, out: Path, package) -> Path:
     """``out/best.json``: the tune, its best trials (:func:`best_trials`) and the paper's
     point, each with its parameters, objectives and their 95 % intervals, every metric's
     mean (λ's and α's statistics among them) and the ``cosim run`` command of seed 1."""
@@ -108,8 +109,8 @@ def write_best(trials, tune, out: Path) -> Path:
                 "constraints": [str(c) for c in tune.constraints], "seeds": tune.seeds,
                 "stop_time": tune.stop_time, "set": tune.settings, "trials": len(trials),
                 "feasible": sum(t["feasible"] for t in trials),
-                "best": [_entry(t, tune) for t in best_trials(trials, tune.objectives)],
-                "paper": None if paper is None else _entry(paper, tune)}
+                "best": [_entry(t, tune, package) for t in best_trials(trials, tune.objectives)],
+                "paper": None if paper is None else _entry(paper, tune, package)}
     path = out / "best.json"
     path.write_text(json.dumps(document, indent=2) + "\n", encoding="utf-8")
     return path
@@ -292,11 +293,12 @@ def trial_table(trials, tune, extra=("residual_deflection", "lambda_above_band")
     return lines
 
 
-def write_tune_report(rows, tune, out: Path) -> Path:
+def write_tune_report(rows, tune, out: Path, package) -> Path:
     """Write ``out/best.json``, ``out/summary.md`` and the figures of :data:`FIGURES` that
-    apply (the Pareto front and hypervolume for two objectives); returns the summary's path."""
+    apply (the Pareto front and hypervolume for two objectives) of a tune of ``package``;
+    returns the summary's path."""
     trials = typed_trials(rows)
-    write_best(trials, tune, out)
+    write_best(trials, tune, out, package)
     feasible = [t for t in trials if t["feasible"]]
     failed = [t for t in trials if t["status"] != COMPLETED]
     duration = "the SSD's stop time (42 s)" if tune.stop_time is None else f"{tune.stop_time:g} s"
@@ -325,7 +327,8 @@ def write_tune_report(rows, tune, out: Path) -> Path:
         lines += [f"## {title}", "", *trial_table(best, tune), ""]
         lines += [f"Run trial {best[0]['trial']} again (seed 1; every trial's command is in "
                   "`best.json`): `" + run_command(tune.scenario, best[0], tune.dimensions,
-                                                  tune.settings, tune.stop_time) + "`", ""]
+                                                  tune.settings, tune.stop_time, package)
+                  + "`", ""]
     if paper is not None:
         lines += ["## The paper's tuning (trial 0)", "", *trial_table([paper], tune), ""]
     figures = [_objective_figure(trials, tune, out)] if feasible else []

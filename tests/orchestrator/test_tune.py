@@ -106,9 +106,10 @@ def test_an_interrupted_tune_resumes_to_the_trials_of_one_never_interrupted_and_
     runs = []
     for seed in (1, 2):
         words = shlex.split(trial["command"])
-        assert words[:3] == ["cosim", "run", "fls-lqg-ekf"] and "plant.seed=1" in words
+        assert words[:5] == ["cosim", "run", "fls-lqg-ekf", "--ssp", str(ssp_package)]
+        assert "plant.seed=1" in words
         words = [w.replace("plant.seed=1", f"plant.seed={seed}") for w in words]
-        done = _cosim(*words[1:], "--ssp", str(ssp_package), "--out", str(tmp_path / str(seed)))
+        done = _cosim(*words[1:], "--out", str(tmp_path / str(seed)))
         assert done.returncode == 0, done.stderr
         runs.append(json.loads((tmp_path / str(seed) / "fls-lqg-ekf" / "metrics.json").read_text()))
     for metric, found in trial["objectives"].items():
