@@ -44,11 +44,6 @@ def scheduler():
         yield cluster.scheduler_address
 
 
-def _cosim(*argv, **options):
-    return subprocess.run([sys.executable, "-m", "flexible_robot_cosim.orchestrator", *argv],
-                          capture_output=True, text=True, **options)
-
-
 def _rows(path: Path) -> list[dict]:
     with open(path, newline="", encoding="utf-8") as stream:
         return list(csv.DictReader(stream))
@@ -68,6 +63,9 @@ def _interrupted(ssp_package, out: Path, scheduler: str):
         child = subprocess.Popen([sys.executable, "-m", "flexible_robot_cosim.orchestrator",
                                   *TUNE, "--trials", str(TRIALS), "--scheduler", scheduler,
                                   "--ssp", str(ssp_package), "--out", str(folder)],
+                                 # a Ctrl-C as in a terminal: a process started in the
+                                 # background (CI's) inherits SIGINT ignored
+                                 preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
                                  stdout=subprocess.DEVNULL,
                                  stderr=subprocess.PIPE, text=True)
         deadline = time.monotonic() + 120
@@ -88,12 +86,10 @@ def test_an_interrupted_tune_resumes_to_the_trials_of_one_never_interrupted_and_
         ssp_package, scheduler, tmp_path):
     tune = [*TUNE, "--trials", str(TRIALS), "--scheduler", scheduler, "--ssp", str(ssp_package)]
     reference = tmp_path / "reference"
-    done = _cosim(*tune, "--out", str(reference))
-    assert done.returncode == 0, done.stderr
+    assert main([*tune, "--out", str(reference)]) == 0
     out, kept = _interrupted(ssp_package, tmp_path / "interrupted", scheduler)
     assert len(kept) < TRIALS
-    done = _cosim(*tune, "--out", str(out))
-    assert done.returncode == 0, done.stderr
+    assert main([*tune, "--out", str(out)]) == 0
     assert _trials(out) == _trials(reference)
     assert _trials(out)[:len(kept)] == kept  # kept, not redone
     assert len(_rows(out / "runs.csv")) == 2 * TRIALS  # the run in flight was not redone
@@ -109,8 +105,7 @@ def test_an_interrupted_tune_resumes_to_the_trials_of_one_never_interrupted_and_
         assert words[:5] == ["cosim", "run", "fls-lqg-ekf", "--ssp", str(ssp_package)]
         assert "plant.seed=1" in words
         words = [w.replace("plant.seed=1", f"plant.seed={seed}") for w in words]
-        done = _cosim(*words[1:], "--out", str(tmp_path / str(seed)))
-        assert done.returncode == 0, done.stderr
+        assert main([*words[1:], "--out", str(tmp_path / str(seed))]) == 0
         runs.append(json.loads((tmp_path / str(seed) / "fls-lqg-ekf" / "metrics.json").read_text()))
     for metric, found in trial["objectives"].items():
         assert found["mean"] == float(np.mean([r[metric] for r in runs])), metric
