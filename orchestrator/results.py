@@ -113,8 +113,8 @@ class RunResult:
 
 
 def typed_row(row: dict) -> dict:
-    """A row of ``runs.csv`` (text) with its values typed: numbers as float (``seed`` and
-    ``task_number`` as int), ``true``/``false`` as bool, empty cells as None."""
+    """A row of ``runs.csv`` or ``trials.csv`` (text) with its values typed: numbers as float
+    (``seed``, ``task_number`` and ``trial`` as int), ``true``/``false`` as bool, empty cells as None."""
     typed = {}
     for name, value in row.items():
         if not isinstance(value, str) or name in TEXT_COLUMNS:
@@ -123,7 +123,7 @@ def typed_row(row: dict) -> dict:
             typed[name] = None
         elif value in ("True", "False", "true", "false"):
             typed[name] = value.lower() == "true"
-        elif name in ("seed", "task_number"):
+        elif name in ("seed", "task_number", "trial"):
             typed[name] = int(value)
         else:
             typed[name] = float(value)

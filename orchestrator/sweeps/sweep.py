@@ -125,9 +125,11 @@ def _run_task(package: bytes, task: SweepTask, stop_time, step) -> dict:
 
 class RunsFile:
     """``runs.csv``: one row per finished run, appended and flushed as runs arrive (or
-    another CSV of rows: ``columns``)."""
+    another CSV of rows: ``columns``; ``holds`` names what, for the refusal of a file of
+    other columns)."""
 
-    def __init__(self, path: Path, varied_names=(), conditions: bool = False, columns=None):
+    def __init__(self, path: Path, varied_names=(), conditions: bool = False, columns=None,
+                 holds: str = "sweep"):
         self.path = path
         self.columns = (list(columns) if columns is not None
                         else self.columns_of(varied_names, conditions))
@@ -135,7 +137,7 @@ class RunsFile:
             with open(path, newline="", encoding="utf-8") as stream:
                 header = next(csv.reader(stream), None)
             if header != self.columns:
-                raise ConfigurationError(f"{path} holds another sweep (columns {header}); "
+                raise ConfigurationError(f"{path} holds another {holds} (columns {header}); "
                                          "use another --out")
         else:
             path.parent.mkdir(parents=True, exist_ok=True)

@@ -17,7 +17,6 @@ they are trial 0, so that the paper's tuning is measured on the same seeds.
 
 from __future__ import annotations
 
-import csv
 import json
 import time
 
@@ -26,23 +25,12 @@ from tqdm import tqdm
 from ..errors import ConfigurationError
 from ..sweeps.cluster import dask_client
 from ..sweeps.sweep import RunsFile, SweepTask, run_task
-from .trials import COMPLETED, pareto_front, trial_columns, trial_row, violations
+from ..results import typed_row
+from .trials import finite as _finite
+from .trials import pareto_front, trial_columns, trial_row, violations
 
 #: Random trials before TPE models the results (Optuna's default).
 STARTUP_TRIALS = 10
-
-
-class TrialsFile(RunsFile):
-    """``trials.csv``: one row per finished trial, appended as trials finish."""
-
-    def __init__(self, path, columns):
-        if path.exists():
-            with open(path, newline="", encoding="utf-8") as stream:
-                header = next(csv.reader(stream), None)
-            if header != list(columns):
-                raise ConfigurationError(f"{path} holds another tune (columns {header}); use "
-                                         "another --out")
-        super().__init__(path, columns=columns)
 
 
 def _sampler(seed: int, number: int):
@@ -51,17 +39,8 @@ def _sampler(seed: int, number: int):
                                       constant_liar=True, n_startup_trials=STARTUP_TRIALS)
 
 
-def _typed(row: dict, dimensions, objectives) -> dict:
-    """A row of ``trials.csv`` (text) as the optimizer was told it."""
-    return {"trial": int(row["trial"]), "status": row["status"],
-            "feasible": row["feasible"] == "True",
-            "params": {d.name: float(row[d.name]) for d in dimensions},
-            "values": [float(row[m]) if row["status"] == COMPLETED else 0.0 for m in objectives],
-            **{m: float(row[m]) if row[m] else None for m in objectives}}
-
-
 class Search:
-    """The Optuna study of a tune and what it has been told.
+    """The Optuna study of a tune.
 
     Parameters
     ----------
@@ -80,22 +59,21 @@ class Search:
                                                                              log=d.log)
                               for d in dimensions}
         self.study = optuna.create_study(directions=["minimize"] * len(objectives))
-        self.told = []
+
+    def _result(self, row: dict):
+        """(values, constraints) the study is told of a trial's row (typed).  An infeasible
+        trial's values are not used: those that are missing are told as 0."""
+        values = [row[m] if _finite(row[m]) else 0.0 for m in self.objectives]
+        return values, violations(row, self.constraints, self.objectives)
 
     def restore(self, rows):
         """Tell the study the finished trials of ``trials.csv`` (text rows), by number."""
         import optuna
-        for row in sorted(rows, key=lambda r: int(r["trial"])):
-            typed = _typed(row, self.dimensions, self.objectives)
+        for row in sorted(map(typed_row, rows), key=lambda r: r["trial"]):
+            values, constraints = self._result(row)
             self.study.add_trial(optuna.trial.create_trial(
-                params=typed["params"], distributions=self.distributions,
-                values=typed["values"], constraints=self._violations(row)))
-            self.told.append(typed)
-
-    def _violations(self, row):
-        values = {c.metric: (float(row[c.metric]) if row.get(c.metric) not in ("", None)
-                             else None) for c in self.constraints}
-        return violations({"status": row["status"], **values}, self.constraints)
+                params={d.name: row[d.name] for d in self.dimensions},
+                distributions=self.distributions, values=values, constraints=constraints))
 
     def enqueue_paper_point(self):
         """Trial 0 is the scenario's own values, where they lie inside every range."""
@@ -110,25 +88,23 @@ class Search:
         return trial, {d.name: trial.params[d.name] for d in self.dimensions}
 
     def tell(self, trial, row: dict):
-        """Give the study a finished trial's row (:func:`.trials.trial_row`).  A trial that
-        did not complete is infeasible; its objective values are not used."""
-        for key, value in violations(row, self.constraints).items():
+        """Give the study a finished trial's row (:func:`.trials.trial_row`)."""
+        values, constraints = self._result(row)
+        for key, value in constraints.items():
             trial.set_constraint(key, value)
-        values = [row[m] if row["status"] == COMPLETED else 0.0 for m in self.objectives]
         self.study.tell(trial, values)
-        self.told.append({"trial": row["trial"], "status": row["status"],
-                          "feasible": row["feasible"], **{m: row[m] for m in self.objectives}})
 
     def best(self) -> str:
         """The best so far, for the progress bar."""
-        feasible = [t for t in self.told if t["feasible"]]
+        import optuna
+        feasible = [t.values for t in self.study.get_trials(
+            deepcopy=False, states=(optuna.trial.TrialState.COMPLETE,))
+            if all(v <= 0.0 for v in t.constraints.values())]
         if not feasible:
             return "none feasible yet"
         if len(self.objectives) == 1:
-            (metric,) = self.objectives
-            return f"best {metric} {min(t[metric] for t in feasible):.5g}"
-        front = pareto_front([[t[m] for m in self.objectives] for t in feasible])
-        return f"Pareto front {len(front)} trials"
+            return f"best {self.objectives[0]} {min(v[0] for v in feasible):.5g}"
+        return f"Pareto front {len(pareto_front(feasible))} trials"
 
 
 def trial_tasks(scenario, dimensions, values, seeds, settings) -> list[SweepTask]:
@@ -189,8 +165,8 @@ def run_tune(package, setup, trials: int, out, workers=None, scheduler=None,
     dimensions, objectives, constraints = setup.dimensions, setup.objectives, setup.constraints
     scenario, seeds = setup.scenario, setup.seeds
     claim_tune_folder(out, setup)
-    trials_file = TrialsFile(out / "trials.csv", trial_columns(dimensions, objectives,
-                                                               constraints))
+    trials_file = RunsFile(out / "trials.csv", columns=trial_columns(dimensions, objectives,
+                                                                     constraints), holds="tune")
     parameters = [p for d in dimensions for p in d.parameters]
     runs_file = RunsFile(out / "runs.csv", parameters)
     search = Search(dimensions, objectives, constraints, setup.seed)

@@ -97,14 +97,19 @@ def trial_row(number: int, values: dict, dimensions, runs, objectives, constrain
     return row
 
 
-def violations(row: dict, constraints) -> dict:
-    """Optuna's constraints of a trial (> 0: violated): that its runs completed and gave the
-    metrics, then each constraint on the means."""
-    found = {"completed": 0.0 if row["status"] == COMPLETED else 1.0}
+def finite(value) -> bool:
+    """Whether ``value`` is a number other than NaN and ±inf (None is not)."""
+    return value is not None and math.isfinite(value)
+
+
+def violations(row: dict, constraints, objectives) -> dict:
+    """Optuna's constraints of a trial (> 0: violated): that its runs completed, that they gave
+    every objective, then each constraint on the means."""
+    found = {"completed": 0.0 if row["status"] == COMPLETED else 1.0,
+             "objectives": 0.0 if all(finite(row.get(m)) for m in objectives) else 1.0}
     for i, constraint in enumerate(constraints):
         value = row.get(constraint.metric)
-        found[f"constraint {i}"] = (1.0 if value is None or not math.isfinite(value)
-                                    else constraint.violation(value))
+        found[f"constraint {i}"] = (constraint.violation(value) if finite(value) else 1.0)
     return found
 
 

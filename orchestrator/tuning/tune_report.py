@@ -5,7 +5,6 @@ tuning (the paper's point, trial 0) marked on each."""
 from __future__ import annotations
 
 import json
-import math
 from pathlib import Path
 import shlex
 
@@ -13,7 +12,8 @@ import numpy as np
 
 from ..reporting.metrics import METRIC_NAMES
 from ..sweeps.sweep import SEED_PARAMETER
-from .trials import COMPLETED, hypervolume, pareto_front
+from ..results import typed_row
+from .trials import COMPLETED, finite, hypervolume, pareto_front
 
 FIGURES = ("objective_vs_trial.png", "response_surface.png", "pareto_front.png",
            "hypervolume.png")
@@ -22,26 +22,13 @@ OUTPUTS = ("best.json", "summary.md", *FIGURES)
 
 
 def typed_trials(rows) -> list[dict]:
-    """Rows of ``trials.csv`` with numbers as float (``trial`` as int), ``feasible`` as bool
-    and empty cells as None, in trial order."""
-    typed = []
-    for row in rows:
-        entry = {}
-        for name, value in row.items():
-            if name in ("status", "error"):
-                entry[name] = value
-            elif name == "feasible":
-                entry[name] = value in ("True", True)
-            elif name == "trial":
-                entry[name] = int(value)
-            else:
-                entry[name] = None if value in ("", None) else float(value)
-        typed.append(entry)
-    return sorted(typed, key=lambda t: t["trial"])
+    """Rows of ``trials.csv`` typed as :func:`..results.typed_row` types them, in trial
+    order."""
+    return sorted(map(typed_row, rows), key=lambda t: t["trial"])
 
 
 def _finite(value) -> float | None:
-    return value if value is not None and math.isfinite(value) else None
+    return value if finite(value) else None
 
 
 def is_paper_point(trial: dict, dimensions) -> bool:

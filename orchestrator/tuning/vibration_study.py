@@ -78,11 +78,15 @@ def run_searches(tune, out: Path, trials: int, constant_trials: int, seeds: int,
             for s in SEARCHES}
 
 
-def per_seed(result, trial: dict, metric: str) -> np.ndarray:
-    """A trial's ``metric`` on each seed, from its tune's ``runs.csv``."""
+def runs_by_key(result) -> dict:
+    """The rows of a tune's ``runs.csv`` by their key."""
     import csv
     with open(result.folder / "runs.csv", newline="", encoding="utf-8") as stream:
-        runs = {row["key"]: row for row in csv.DictReader(stream)}
+        return {row["key"]: row for row in csv.DictReader(stream)}
+
+
+def per_seed(result, runs: dict, trial: dict, metric: str) -> np.ndarray:
+    """A trial's ``metric`` on each seed, from its tune's runs (:func:`runs_by_key`)."""
     setup = result.setup
     values = {d.name: trial[d.name] for d in setup.dimensions}
     tasks = trial_tasks(setup.scenario, setup.dimensions, values, setup.seeds, setup.settings)
@@ -102,8 +106,9 @@ def dominance(fls, constant, confidence: float = 0.95) -> list[dict]:
     ``""``)."""
     values = {}
     for result in (fls, constant):
+        runs = runs_by_key(result)
         for trial in result.best:
-            values[(id(result), trial["trial"])] = [per_seed(result, trial, m)
+            values[(id(result), trial["trial"])] = [per_seed(result, runs, trial, m)
                                                     for m in OBJECTIVES]
     found = []
     for p in fls.best:

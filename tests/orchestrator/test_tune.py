@@ -275,3 +275,20 @@ def test_dominance_follows_the_paired_intervals_of_both_objectives(tmp_path):
     assert found[(1, 0)]["winner"] == ""  # better tracking, worse deflection
     assert found[(1, 1)]["winner"] == "constant"
     assert found[(0, 1)]["winner"] == ""
+
+
+def test_a_trial_without_its_objective_is_infeasible_and_a_tune_of_such_trials_resumes(
+        ssp_package, scheduler, tmp_path, capsys):
+    """0.3 s ends no side of the square, so no run has a residual deflection: the trials
+    complete, infeasible, and a tune started again from them goes on (Optuna refuses NaN
+    values, so they are told as constraint violations)."""
+    tune = ["tune", "fls-lqg-ekf", "--vary", "controller.Ks=5:40", "--objective",
+            "residual_deflection", "--seeds", "1", "--stop-time", "0.3", "--scheduler",
+            scheduler, "--ssp", str(ssp_package), "--out", str(tmp_path)]
+    assert main([*tune, "--trials", "2"]) == 1
+    assert main([*tune, "--trials", "3"]) == 1
+    assert "cosim: no trial is feasible" in capsys.readouterr().err
+    rows = _rows(tmp_path / "trials.csv")
+    assert [r["trial"] for r in rows] == ["0", "1", "2"]
+    assert all(r["status"] == "completed" and r["feasible"] == "False"
+               and r["residual_deflection"] == "nan" for r in rows)
